@@ -1,0 +1,59 @@
+"""netCDF files of results. netCDF has no complex type: complex variables are stored as
+``<name>_real`` / ``<name>_imag`` pairs (attribute ``complex_pair``) and joined again on load."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+
+def to_netcdf(ds: xr.Dataset, path: str | os.PathLike) -> Path:
+    """Write ``ds`` to ``path`` atomically (a temporary file renamed into place: never half-written)."""
+    path = Path(path)
+    out = ds.copy()
+    for name in list(out.variables):
+        var = out[name]
+        if np.iscomplexobj(var.values):
+            attrs = dict(var.attrs)
+            is_coord = name in out.coords
+            out = out.drop_vars(name)
+            for part, values in (("real", var.values.real), ("imag", var.values.imag)):
+                v = xr.Variable(var.dims, values, {**attrs, "complex_pair": f"{name} {part}"})
+                if is_coord:
+                    out = out.assign_coords({f"{name}_{part}": v})
+                else:
+                    out[f"{name}_{part}"] = v
+    for key, value in list(out.attrs.items()):
+        if isinstance(value, bool):
+            out.attrs[key] = int(value)
+        elif value is None:
+            out.attrs[key] = "none"
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        out.to_netcdf(tmp, engine="netcdf4")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def open_dataset(path: str | os.PathLike) -> xr.Dataset:
+    """Load a file written by :func:`to_netcdf`, rejoining complex pairs."""
+    ds = xr.load_dataset(path, engine="netcdf4")
+    for name in list(ds.variables):
+        tag = ds[name].attrs.get("complex_pair", "")
+        if tag.endswith(" real"):
+            base = tag[: -len(" real")]
+            re, im = ds[f"{base}_real"], ds[f"{base}_imag"]
+            attrs = {k: v for k, v in re.attrs.items() if k != "complex_pair"}
+            var = xr.Variable(re.dims, re.values + 1j * im.values, attrs)
+            coord = name in ds.coords
+            ds = ds.drop_vars([f"{base}_real", f"{base}_imag"])
+            ds = ds.assign_coords({base: var}) if coord else ds.assign({base: var})
+    return ds

@@ -1,0 +1,1 @@
+"""Numerical kernels. Pure numerics: no plotting, no file I/O, no xarray."""

@@ -1,0 +1,39 @@
+"""Exact single-tone steady state of the chain (DESIGN Sec. 2, paper Fig. 1B).
+
+For ``F_ext = a e^{i w t}`` each oscillator responds at the input frequency only, ``z_j = u_j e^{i w t}``
+with constant ``u_j``. Substituting in Eq. 1:
+
+    u_j [ (x_j - mu_j) + i (w / w_j - 1) ] = F_j,    x_j = |u_j|^2,   F_1 = a,  F_j = kappa u_{j-1},
+
+so ``x_j`` solves the cubic ``x [(|mu_j| + x)^2 + d_j^2] = |F_j|^2`` with ``d_j = 1 - w / w_j`` (mu <= 0),
+and the phase follows from the first line. The cascade is exact to rounding.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .cubic import cubic_root
+
+
+def single_tone_cascade(
+    cf_rad_s: np.ndarray, mu: np.ndarray, coupling: float, freq_rad_s: np.ndarray, amplitude: np.ndarray
+) -> np.ndarray:
+    """Complex steady amplitudes ``u_j`` (shape ``broadcast(freq, amplitude).shape + (N,)``).
+
+    ``amplitude`` may be complex (the input's phase is carried through). Requires mu_j <= 0.
+    """
+    cf = np.asarray(cf_rad_s, dtype=float)
+    mu = np.asarray(mu, dtype=float)
+    if np.any(mu > 0):
+        raise ValueError("mu > 0: the single-tone steady state is not unique")
+    w, a = np.broadcast_arrays(np.asarray(freq_rad_s, dtype=float), np.asarray(amplitude, dtype=complex))
+    out = np.empty(w.shape + (cf.size,), dtype=complex)
+    forcing = a.astype(complex)
+    for j in range(cf.size):
+        detuning = w / cf[j] - 1.0
+        x = cubic_root(-mu[j], detuning * detuning, np.abs(forcing) ** 2)
+        u = forcing / ((x - mu[j]) + 1j * detuning)
+        out[..., j] = u
+        forcing = coupling * u
+    return out

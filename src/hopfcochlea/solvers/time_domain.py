@@ -1,0 +1,325 @@
+"""Compiled fixed-step time integration of the chain (paper Eq. 1; DESIGN Sec. 4).
+
+Scheme: integrating-factor (Lawson) RK4 in the frame rotating at a reference frequency ``w_r``,
+``z_j = e^{i w_r t} u_j``:
+
+    du_j/dt = L_j u_j + w_j ( -|u_j|^2 u_j + F_j(t) e^{-i w_r t} ),    L_j = w_j (mu_j + i) - i w_r,
+
+the stiff linear rotation/decay ``L_j`` is integrated exactly; the step is set by the fastest remaining
+time scale (nonlinear rate ``3 w_j |u_j|^2``, forcing and detuning frequencies). Fourth order.
+
+Two engines share the step:
+
+* ``integrate_chain`` — the whole chain driven by a sum of tones, state carried across calls
+  (chunks of input), used for general stimuli and for the convergence-order test.
+* ``td_two_tone`` — two-tone steady states. The chain is feed-forward, so oscillator j is integrated
+  alone, driven by the *converged periodic output* of oscillator j-1 (in the probe frame the two-tone
+  response has period ``2 pi / |w_s - w_p|`` for every ratio). Each oscillator thus runs at its own step
+  and for its own settling time (multirate). Steady state is declared when two successive windows,
+  each at least ``1 / sigma_j`` long, give Fourier coefficients that agree to ``rtol``; the window
+  length uses the rigorous contraction bound ``d|delta|/dt <= -w_j (|mu_j| + min|u_j|^2) |delta|``, so the
+  remaining transient is below 0.6 of the last change. Coefficients are the DFT over the last whole
+  period (exact for the periodic state up to aliasing beyond the resolved harmonics).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from .harmonic_balance import mean_field_guess
+
+TWO_PI = 2.0 * np.pi
+
+
+@njit(cache=True, inline="always")
+def _nl(u, w, forcing):
+    return w * (forcing - (u.real * u.real + u.imag * u.imag) * u)
+
+
+@njit(cache=True)
+def integrate_chain(u, cf, mu, kappa, w_ref, amp, nu, t0, h, n_steps, record_every, out):
+    """Integrate the whole chain for ``n_steps`` steps of size ``h`` from time ``t0`` (in place on ``u``).
+
+    Input ``F_ext e^{-i w_r t} = sum_k amp_k e^{i nu_k t}`` (``amp`` complex, ``nu_k = w_k - w_r``).
+    Every ``record_every`` steps the state is written to ``out[r, :]`` (``out`` may have 0 rows).
+    Returns the final time.
+    """
+    N = cf.size
+    E = np.exp((cf * (mu + 1j) - 1j * w_ref) * (0.5 * h))
+    E2 = E * E
+    k1 = np.empty(N, dtype=np.complex128)
+    k2 = np.empty(N, dtype=np.complex128)
+    k3 = np.empty(N, dtype=np.complex128)
+    k4 = np.empty(N, dtype=np.complex128)
+    st = np.empty(N, dtype=np.complex128)
+    n_rec = out.shape[0]
+    rec = 0
+    t = t0
+    for s in range(n_steps):
+        if record_every > 0 and s % record_every == 0 and rec < n_rec:
+            out[rec, :] = u
+            rec += 1
+        fa = 0j
+        fb = 0j
+        fc = 0j
+        for k in range(amp.size):
+            fa += amp[k] * np.exp(1j * nu[k] * t)
+            fb += amp[k] * np.exp(1j * nu[k] * (t + 0.5 * h))
+            fc += amp[k] * np.exp(1j * nu[k] * (t + h))
+        # stage 1
+        prev = fa
+        for j in range(N):
+            k1[j] = _nl(u[j], cf[j], prev)
+            prev = kappa * u[j]
+        # stage 2
+        prev = fb
+        for j in range(N):
+            st[j] = E[j] * (u[j] + 0.5 * h * k1[j])
+            k2[j] = _nl(st[j], cf[j], prev)
+            prev = kappa * st[j]
+        # stage 3
+        prev = fb
+        for j in range(N):
+            st[j] = E[j] * u[j] + 0.5 * h * k2[j]
+            k3[j] = _nl(st[j], cf[j], prev)
+            prev = kappa * st[j]
+        # stage 4
+        prev = fc
+        for j in range(N):
+            st[j] = E2[j] * u[j] + h * E[j] * k3[j]
+            k4[j] = _nl(st[j], cf[j], prev)
+            prev = kappa * st[j]
+        for j in range(N):
+            u[j] = E2[j] * u[j] + (h / 6.0) * (E2[j] * k1[j] + 2.0 * E[j] * (k2[j] + k3[j]) + k4[j])
+        t = t0 + (s + 1) * h
+    if record_every > 0 and n_steps % record_every == 0 and rec < n_rec:
+        out[rec, :] = u
+    return t
+
+
+@njit(cache=True)
+def _forcing_table(F, D, M):
+    """Forcing ``sum_n F_n e^{i n D t}`` at the half steps ``t = m h / 2``, h = T / M, m = 0..2M-1."""
+    K = (F.size - 1) // 2
+    sgn = 1.0 if D > 0 else -1.0
+    tab = np.zeros(2 * M, dtype=np.complex128)
+    for i in range(F.size):
+        if F[i] == 0:
+            continue
+        n = i - K
+        for m in range(2 * M):
+            tab[m] += F[i] * np.exp(1j * sgn * TWO_PI * n * m / (2.0 * M))
+    return tab
+
+
+@njit(cache=True)
+def _periods(u, lam, w, tab, M, h, n_periods, samples):
+    """Lawson RK4 over whole periods for one oscillator; the last period's M states go to ``samples``."""
+    E = np.exp(lam * 0.5 * h)
+    E2 = E * E
+    xmin = np.inf
+    for p in range(n_periods):
+        last = p == n_periods - 1
+        for m in range(M):
+            if last:
+                samples[m] = u
+                x = u.real * u.real + u.imag * u.imag
+                if x < xmin:
+                    xmin = x
+            fa = tab[2 * m]
+            fb = tab[2 * m + 1]
+            fc = tab[(2 * m + 2) % (2 * M)]
+            k1 = _nl(u, w, fa)
+            k2 = _nl(E * (u + 0.5 * h * k1), w, fb)
+            k3 = _nl(E * u + 0.5 * h * k2, w, fb)
+            k4 = _nl(E2 * u + h * E * k3, w, fc)
+            u = E2 * u + (h / 6.0) * (E2 * k1 + 2.0 * E * (k2 + k3) + k4)
+    return u, xmin
+
+
+@njit(cache=True)
+def _dft(samples, D, K):
+    """Fourier coefficients c_n, |n| <= K, of one period sampled at M points (rotating frame)."""
+    M = samples.size
+    sgn = 1.0 if D > 0 else -1.0
+    c = np.zeros(2 * K + 1, dtype=np.complex128)
+    for i in range(2 * K + 1):
+        n = i - K
+        acc = 0j
+        for m in range(M):
+            acc += samples[m] * np.exp(-1j * sgn * TWO_PI * n * m / M)
+        c[i] = acc / M
+    return c
+
+
+@njit(cache=True)
+def step_count(F, w, mu, wp, D, c_h, min_steps):
+    """Steps per period M (even) so that h Lambda <= c_h, with Lambda the fastest non-exact rate:
+    nonlinear ``3 w X`` (X bounds |u|^2: X^3 <= max|F|^2) plus the largest detuning ``|w_p + n D - w|``
+    over the input's significant harmonics and one beyond."""
+    K = (F.size - 1) // 2
+    fsum = 0.0
+    fmax = 0.0
+    for v in F:
+        fsum += abs(v)
+        fmax = max(fmax, abs(v))
+    n_hi = 0
+    for i in range(F.size):
+        if abs(F[i]) > 1e-12 * fmax:
+            n_hi = max(n_hi, abs(i - K))
+    X = fsum ** (2.0 / 3.0)
+    rate = 0.0
+    for n in range(-n_hi - 1, n_hi + 2):
+        rate = max(rate, abs(wp + n * D - w))
+    lam_rate = rate + w * (abs(mu) + 3.0 * X)
+    T = TWO_PI / abs(D)
+    M = int(np.ceil(T * lam_rate / c_h))
+    M = max(M, min_steps)
+    M += M % 2
+    return M
+
+
+@njit(cache=True)
+def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, K_out, min_steps):
+    """Periodic steady state of one oscillator driven by the periodic forcing ``F`` (coefficients).
+
+    Returns (c (2 K_out + 1), converged, last relative change, simulated time, steps).
+    """
+    M = step_count(F, w, mu, wp, D, c_h, min_steps)
+    T = TWO_PI / abs(D)
+    h = T / M
+    Kd = min(K_out, M // 2 - 1)
+    tab = _forcing_table(F, D, M)
+    lam = w * (mu + 1j) - 1j * wp
+    guess = mean_field_guess(F, max((F.size - 1) // 2, 1), w, mu, wp, D)
+    u = 0j
+    for v in guess:
+        u += v
+    samples = np.empty(M, dtype=np.complex128)
+    t = 0.0
+    steps = 0
+    c_old = np.zeros(2 * Kd + 1, dtype=np.complex128)
+    have_old = False
+    xmin = 0.0
+    change = np.inf
+    while t < max_time:
+        sigma = w * (abs(mu) + 0.9 * xmin)
+        n_per = 1 if sigma <= 0 else max(1, int(np.ceil(1.0 / (sigma * T))))
+        n_per = min(n_per, max(1, int(np.ceil((max_time - t) / T))))
+        u, xmin = _periods(u, lam, w, tab, M, h, n_per, samples)
+        t += n_per * T
+        steps += n_per * M
+        c = _dft(samples, D, Kd)
+        cmax = 0.0
+        for v in c:
+            cmax = max(cmax, abs(v))
+        if have_old:
+            change = 0.0
+            for i in range(c.size):
+                # relative change of each component, floored at 1e-6 of the largest (below that,
+                # rounding of the DFT, not the transient, dominates the change)
+                change = max(change, abs(c[i] - c_old[i]) / max(abs(c[i]), 1e-6 * cmax))
+            if change <= rtol:
+                out = np.zeros(2 * K_out + 1, dtype=np.complex128)
+                out[K_out - Kd : K_out + Kd + 1] = c
+                return out, True, change, t, steps
+        c_old[:] = c
+        have_old = True
+    out = np.zeros(2 * K_out + 1, dtype=np.complex128)
+    out[K_out - Kd : K_out + Kd + 1] = c_old
+    return out, False, change, t, steps
+
+
+@njit(cache=True)
+def _significant(c, floor):
+    """Trim a coefficient vector to the harmonics above ``floor`` times its largest modulus."""
+    K = (c.size - 1) // 2
+    cmax = 0.0
+    for v in c:
+        cmax = max(cmax, abs(v))
+    k = K
+    while k > 0 and abs(c[K - k]) <= floor * cmax and abs(c[K + k]) <= floor * cmax:
+        k -= 1
+    return c[K - k : K + k + 1].copy()
+
+
+@njit(cache=True)
+def _td_chain_point(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps, coef, conv, change,
+                    sim_t, steps):
+    # one stimulus, oscillator by oscillator (kept out of the prange body: numba hoists allocations)
+    F = np.zeros(3, dtype=np.complex128)
+    F[1] = f
+    F[2] = g
+    for j in range(cf.size):
+        c, ok, ch, t, st = td_oscillator(F, cf[j], mu[j], wp, D, rtol, c_h, max_time, K_out, min_steps)
+        coef[j] = c
+        conv[j] = ok
+        change[j] = ch
+        sim_t[j] = t
+        steps[j] = st
+        F = kappa * _significant(c, 1e-14)
+
+
+@njit(cache=True, parallel=True)
+def td_two_tone(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps):
+    """Batched two-tone steady states (arrays ``wp, D, f, g`` of shape (B,)), oscillator by oscillator.
+
+    Returns coefficients (B, N, 2 K_out + 1) in the probe frame, converged (B, N), change (B, N),
+    simulated time (B, N) and steps (B, N).
+    """
+    B = f.size
+    N = cf.size
+    coef = np.zeros((B, N, 2 * K_out + 1), dtype=np.complex128)
+    conv = np.zeros((B, N), dtype=np.bool_)
+    change = np.zeros((B, N))
+    sim_t = np.zeros((B, N))
+    steps = np.zeros((B, N), dtype=np.int64)
+    for b in prange(B):
+        _td_chain_point(cf, mu, kappa, wp[b], D[b], f[b], g[b], rtol, c_h, max_time, K_out, min_steps,
+                        coef[b], conv[b], change[b], sim_t[b], steps[b])
+    return coef, conv, change, sim_t, steps
+
+
+def step_size_constant(rtol: float) -> float:
+    """``h Lambda`` for a requested tolerance. RK4's error scales as (h Lambda)^4; measured against
+    harmonic balance on the paper chain, h Lambda = 0.1 gives <= 3e-8 relative, so 0.15 (rtol/1e-6)^(1/4)
+    keeps the discretisation error near rtol / 10 (tests check it against the exact cascade and HB)."""
+    return float(min(0.4, 0.15 * (rtol / 1e-6) ** 0.25))
+
+
+def chain_step(cf: np.ndarray, mu: np.ndarray, nu: np.ndarray, amp: np.ndarray, w_ref: float, c_h: float) -> float:
+    """Fixed step for ``integrate_chain``: ``c_h`` over the fastest non-exact rate of the whole chain."""
+    fsum = float(np.sum(np.abs(amp)))
+    X = fsum ** (2.0 / 3.0)
+    detune = np.max(np.abs(np.subtract.outer(w_ref + np.asarray(nu), cf))) if len(nu) else float(np.max(cf))
+    rate = detune + float(np.max(cf * (np.abs(mu) + 3.0 * X)))
+    return c_h / rate
+
+
+def blackman_harris(n: int) -> np.ndarray:
+    """4-term Blackman-Harris window (side lobes -92 dB) for demodulating quasi-periodic responses."""
+    x = 2.0 * np.pi * np.arange(n) / n
+    return 0.35875 - 0.48829 * np.cos(x) + 0.14128 * np.cos(2 * x) - 0.01168 * np.cos(3 * x)
+
+
+def demodulate(samples: np.ndarray, times: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """Windowed (Blackman-Harris) complex amplitude of each rotating-frame frequency ``nu_k``.
+
+    ``samples`` (T, N) -> (K, N). Used where the response is not periodic (three or more tones).
+    """
+    win = blackman_harris(samples.shape[0])
+    phase = np.exp(-1j * np.outer(nu, times))  # (K, T)
+    return (phase * win) @ samples / win.sum()
+
+
+__all__ = [
+    "integrate_chain",
+    "td_two_tone",
+    "td_oscillator",
+    "step_size_constant",
+    "chain_step",
+    "demodulate",
+    "blackman_harris",
+    "prange",
+]

@@ -1,0 +1,320 @@
+"""Steady-state responses of the chain as labelled ``xarray.Dataset`` s.
+
+``steady_state(cochlea, stimulus, method)`` picks a solver:
+
+* ``"hb"`` — harmonic balance (``solvers.harmonic_balance``), exact to ~1e-13 for one or two tones;
+* ``"time"`` — the compiled time-domain engine (``solvers.time_domain``), any number of tones;
+* ``"auto"`` — harmonic balance for one or two tones, the time domain otherwise.
+
+A two-tone response ``z_j(t) = e^{i w_p t} sum_n c_{j,n} e^{i n D t}``, ``D = w_s - w_p``, is returned with its
+whole spectrum: dimension ``component`` (n) with frequency ``w_p + n D``; n = 0 is the probe (A_j = |c_0|,
+paper Fig. 3A), n = 1 the suppressor (B_j = |c_1|, Fig. 3B), n = -1 the distortion product 2 w_p - w_s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .errors import NotConvergedError, SelfOscillationError
+from .model import Cochlea
+from .solvers import harmonic_balance as hb
+from .solvers import time_domain as td
+from .stimulus import GRID_DIMS, Tones, TwoTone
+
+AMPLITUDE_UNITS = "input amplitude units (0 dB SPL = 1e-4)"
+METHODS = ("auto", "hb", "time")
+STABILITY = {"none": 0, "bound": 1, "hill": 2}
+#: Largest number of harmonics harmonic balance may use per oscillator.
+HB_MAX_HARMONICS = 256
+#: Harmonics kept by the time-domain engine.
+TD_HARMONICS = 16
+
+
+def _check(cochlea: Cochlea, method: str, rtol: float) -> None:
+    if method not in METHODS:
+        raise ValueError(f"method: must be one of {', '.join(METHODS)}, got {method!r}")
+    if not (np.isfinite(rtol) and 1e-13 <= rtol <= 1e-2):
+        raise ValueError(f"rtol: must lie in [1e-13, 1e-2], got {rtol!r}")
+    if cochlea.self_oscillating:
+        bad = ", ".join(str(j) for j in cochlea.oscillator[cochlea.mu > 0])
+        raise SelfOscillationError(
+            f"mu > 0 at oscillator(s) {bad}: the oscillators self-oscillate, so no periodic steady state "
+            "exists to report (use mu <= 0)"
+        )
+
+
+def steady_state(
+    cochlea: Cochlea,
+    stimulus: TwoTone | Tones,
+    method: str = "auto",
+    rtol: float = 1e-6,
+    *,
+    stability: str = "bound",
+    strict: bool = True,
+    max_time_s: float = 30.0,
+) -> xr.Dataset:
+    """Steady-state response of ``cochlea`` (paper Eq. 1) to ``stimulus``.
+
+    Parameters
+    ----------
+    method : ``"auto"``, ``"hb"`` or ``"time"``.
+    rtol : relative tolerance. Harmonic balance always solves to ~1e-13; the time domain chooses its step
+        and its steady-state test from ``rtol``.
+    stability : for harmonic-balance states, ``"bound"`` (default) reports the rigorous contraction bound
+        ``-w_j (|mu_j| + min_t |u_j|^2)`` on the Floquet exponents' real parts, ``"hill"`` the largest real part
+        of the exponents from the Hill matrix, ``"none"`` skips it. Either gives ``stable``.
+    strict : raise :class:`NotConvergedError` (carrying the full dataset) if any point did not converge
+        or is unstable; with ``strict=False`` such points are returned flagged (``converged``, ``stable``).
+    max_time_s : simulated-time budget per oscillator of the time-domain engine.
+
+    Returns a Dataset with ``probe_amplitude`` and ``suppressor_amplitude`` (A_j, B_j), their complex values
+    ``probe``/``suppressor``, the ``spectrum`` over ``component``, ``converged`` and diagnostics.
+    For :class:`Tones` with three or more tones: ``response``/``amplitude`` over ``tone``.
+    """
+    _check(cochlea, method, rtol)
+    if stability not in STABILITY:
+        raise ValueError(f"stability: must be one of {', '.join(STABILITY)}, got {stability!r}")
+    if isinstance(stimulus, Tones):
+        if method == "hb" and stimulus.n_tones > 2:
+            raise ValueError("method 'hb' handles one or two tones; use method='time' for more")
+        if stimulus.n_tones <= 2 and method != "time":
+            return _tones_via_two_tone(cochlea, stimulus, "hb", rtol, stability, strict, max_time_s)
+        if stimulus.n_tones <= 2:
+            return _tones_via_two_tone(cochlea, stimulus, "time", rtol, stability, strict, max_time_s)
+        return _tones_time(cochlea, stimulus, rtol, strict, max_time_s)
+    if not isinstance(stimulus, TwoTone):
+        raise TypeError(f"stimulus: need TwoTone or Tones, got {type(stimulus).__name__}")
+    wp = stimulus.probe_frequency(cochlea)
+    ratio, f, g = stimulus.grid()
+    shape = stimulus.grid_shape()
+    solved = _solve_two_tone(cochlea, np.full(ratio.shape, wp), (ratio - 1.0) * wp, f, g, shape,
+                             "hb" if method == "auto" else method, rtol, stability, max_time_s)
+    ds = _two_tone_dataset(cochlea, stimulus, wp, shape, solved, rtol)
+    return _finish(ds, strict)
+
+
+def _solve_two_tone(cochlea, wp, D, f, g, shape, method, rtol, stability, max_time_s) -> dict:
+    """Solve on the flattened grid; ``shape`` = (lines..., points) with the level axis last."""
+    L = int(np.prod(shape[:-1]))
+    P = shape[-1]
+    if method == "hb":
+        coef, k_used, resid, iters, status, tail, floq = hb.solve_lines(
+            cochlea.cf_rad_s, cochlea.mu, cochlea.coupling,
+            wp.reshape(L, P), D.reshape(L, P), f.reshape(L, P).astype(complex), g.reshape(L, P).astype(complex),
+            4, HB_MAX_HARMONICS, 1e-14, 1e-13, 60, STABILITY[stability],
+        )
+        kmax = int(k_used.max())
+        Kc = HB_MAX_HARMONICS
+        coef = coef[..., Kc - kmax : Kc + kmax + 1]
+        out = {
+            "spectrum": coef, "n_harmonics": k_used, "residual": resid, "iterations": iters,
+            "tail": tail, "status": status, "converged": status == hb.OK, "K": kmax,
+            "stability": {"bound": "contraction bound -w_j(|mu_j| + min|u_j|^2)",
+                          "hill": "Hill-matrix Floquet exponents", "none": "not computed"}[stability],
+        }
+        if stability != "none":
+            out["floquet_max_real"] = floq
+            out["stable"] = floq < 0
+    else:
+        B = L * P
+        coef, conv, change, sim_t, steps = td.td_two_tone(
+            cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, wp.ravel(), D.ravel(),
+            f.ravel().astype(complex), g.ravel().astype(complex),
+            rtol / 2.0, td.step_size_constant(rtol), float(max_time_s), TD_HARMONICS, 16,
+        )
+        out = {
+            "spectrum": coef.reshape(L, P, *coef.shape[1:]), "converged": conv.reshape(L, P, -1),
+            "change": change.reshape(L, P, -1), "simulated_time_s": sim_t.reshape(L, P, -1),
+            "n_steps": steps.reshape(L, P, -1), "K": TD_HARMONICS,
+        }
+    return out
+
+
+_VAR_ATTRS = {
+    "spectrum": ("complex amplitude c_{j,n} of the component at w_p + n (w_s - w_p)", AMPLITUDE_UNITS),
+    "probe": ("complex response at the probe frequency, c_{j,0}", AMPLITUDE_UNITS),
+    "suppressor": ("complex response at the suppressor frequency, c_{j,1}", AMPLITUDE_UNITS),
+    "probe_amplitude": ("A_j = |c_{j,0}|, response to the probe (paper Fig. 3A)", AMPLITUDE_UNITS),
+    "suppressor_amplitude": ("B_j = |c_{j,1}|, response to the suppressor (paper Fig. 3B)", AMPLITUDE_UNITS),
+    "converged": ("solver reached its tolerance at this oscillator", "1"),
+    "n_harmonics": ("harmonics K used by harmonic balance (components -K..K)", "1"),
+    "residual": ("max |R_n| of the harmonic-balance equations (Eq. 1 / w_j)", AMPLITUDE_UNITS),
+    "iterations": ("Newton iterations", "1"),
+    "tail": ("out-of-band correction estimate relative to the largest coefficient", "1"),
+    "floquet_max_real": ("largest real part of the Floquet exponents (or its upper bound, see attrs)", "1/s"),
+    "stable": ("all Floquet exponents have negative real part", "1"),
+    "change": ("relative change between the last two demodulation windows", "1"),
+    "simulated_time_s": ("simulated time until steady state", "s"),
+    "n_steps": ("time steps taken", "1"),
+}
+
+
+def _two_tone_dataset(cochlea, stimulus: TwoTone, wp: float, shape, solved: dict, rtol: float) -> xr.Dataset:
+    N = cochlea.n
+    K = solved["K"]
+    grid = tuple(shape)
+    dims = (*GRID_DIMS, "oscillator")
+    data = {}
+    spec = solved["spectrum"].reshape(*grid, N, 2 * K + 1)
+    data["spectrum"] = ((*dims, "component"), spec)
+    data["probe"] = (dims, spec[..., K])
+    data["suppressor"] = (dims, spec[..., K + 1] if K >= 1 else np.zeros(spec.shape[:-1], complex))
+    data["probe_amplitude"] = (dims, np.abs(data["probe"][1]))
+    data["suppressor_amplitude"] = (dims, np.abs(data["suppressor"][1]))
+    for name in ("converged", "n_harmonics", "residual", "iterations", "tail", "floquet_max_real", "stable",
+                 "change", "simulated_time_s", "n_steps"):
+        if name in solved:
+            data[name] = (dims, np.asarray(solved[name]).reshape(*grid, N))
+    axes = stimulus.axes()
+    n = np.arange(-K, K + 1)
+    ratio = np.atleast_1d(axes["sup_ratio"])
+    coords = {
+        "sup_ratio": ("sup_ratio", ratio, {"long_name": "suppressor / probe frequency ratio w_s / w_p", "units": "1"}),
+        "probe_db": ("probe_db", np.atleast_1d(axes["probe_db"]), {"long_name": "probe level", "units": "dB SPL"}),
+        "sup_db": ("sup_db", np.atleast_1d(axes["sup_db"]), {"long_name": "suppressor level", "units": "dB SPL"}),
+        "oscillator": ("oscillator", cochlea.oscillator, {"long_name": "oscillator j (1 = base)", "units": "1"}),
+        "cf_rad_s": ("oscillator", cochlea.cf_rad_s, {"long_name": "characteristic frequency w_j", "units": "rad/s"}),
+        "component": ("component", n, {"long_name": "intermodulation index n (frequency w_p + n (w_s - w_p))",
+                                       "units": "1"}),
+        "component_rad_s": (("sup_ratio", "component"), wp + np.outer((ratio - 1.0) * wp, n),
+                            {"long_name": "frequency of component n", "units": "rad/s"}),
+        "sup_rad_s": ("sup_ratio", ratio * wp, {"long_name": "suppressor frequency w_s", "units": "rad/s"}),
+        "probe_rad_s": ((), wp, {"long_name": "probe frequency w_p", "units": "rad/s"}),
+    }
+    ds = xr.Dataset({k: xr.Variable(d, v) for k, (d, v) in data.items()},
+                    coords={k: xr.Variable(d, v, a) for k, (d, v, a) in coords.items()})
+    for name, (long_name, units) in _VAR_ATTRS.items():
+        if name in ds:
+            ds[name].attrs.update(long_name=long_name, units=units)
+    # axes given as scalars stay scalar coordinates
+    scalar = [d for d in GRID_DIMS if d not in stimulus.array_dims()]
+    ds = ds.isel({d: 0 for d in scalar})
+    method = "hb" if "n_harmonics" in solved else "time"
+    ds.attrs.update(cochlea.attrs())
+    ds.attrs.update(
+        method=method,
+        method_long="harmonic balance (Newton, exact Jacobian)" if method == "hb" else
+        "time domain (Lawson RK4, oscillator by oscillator, DFT over whole periods)",
+        rtol=rtol,
+        frame="rotating with the probe: z_j = exp(i w_p t) sum_n c_n exp(i n (w_s - w_p) t)",
+        stability=solved.get("stability", "none"),
+        probe_phase_rad=stimulus.probe_phase_rad,
+        sup_phase_rad=stimulus.sup_phase_rad,
+    )
+    if method == "hb":
+        ds.attrs["tolerance_reached"] = float(np.nanmax(ds["tail"].where(ds["converged"]).values, initial=0.0))
+    else:
+        ds.attrs["tolerance_reached"] = float(np.nanmax(ds["change"].values, initial=0.0))
+    return ds
+
+
+def _grid_label(ds: xr.Dataset, mask: xr.DataArray) -> str:
+    idx = np.argwhere(mask.values)
+    if idx.size == 0:
+        return ""
+    point = {d: ds[d].values[i] for d, i in zip(mask.dims, idx[0], strict=True)}
+    return ", ".join(f"{k}={v:g}" for k, v in point.items())
+
+
+def _finish(ds: xr.Dataset, strict: bool) -> xr.Dataset:
+    notes = []
+    bad = ~ds["converged"]
+    if bool(bad.any()):
+        total = ds["converged"].size
+        notes.append(f"{ds.attrs['method']} did not converge at {int(bad.sum())} of {total} "
+                     f"(point, oscillator) pairs, first at {_grid_label(ds, bad)}")
+    if "stable" in ds:
+        unstable = ~ds["stable"] & ds["converged"]
+        if bool(unstable.any()):
+            notes.append(f"the steady state found is unstable (a Floquet exponent has positive real part) at "
+                         f"{int(unstable.sum())} (point, oscillator) pairs, first at {_grid_label(ds, unstable)}")
+    ds.attrs["problems"] = "; ".join(notes) if notes else "none"
+    if notes and strict:
+        raise NotConvergedError(notes[0] + "; see the dataset's converged/stable flags", dataset=ds)
+    return ds
+
+
+def _tones_via_two_tone(cochlea, stim: Tones, method, rtol, stability, strict, max_time_s) -> xr.Dataset:
+    """One or two tones through the two-tone solvers; result over ``tone``."""
+    a = stim.complex_amplitudes()
+    w = stim.freq_rad_s
+    wp = float(w[0])
+    D = float(w[1] - w[0]) if stim.n_tones == 2 else wp  # any D: a single tone has only n = 0
+    g = a[1] if stim.n_tones == 2 else 0j
+    solved = _solve_two_tone(cochlea, np.array([wp]), np.array([D]), np.array([a[0]]), np.array([g]), (1, 1),
+                             method, rtol, stability, max_time_s)
+    K = solved["K"]
+    spec = solved["spectrum"].reshape(cochlea.n, 2 * K + 1)
+    resp = spec[:, K : K + stim.n_tones].T  # (tone, oscillator)
+    data = {"response": (("tone", "oscillator"), resp), "amplitude": (("tone", "oscillator"), np.abs(resp)),
+            "spectrum": (("oscillator", "component"), spec)}
+    for name in ("converged", "n_harmonics", "residual", "floquet_max_real", "stable", "change", "n_steps"):
+        if name in solved:
+            data[name] = (("oscillator",), np.asarray(solved[name]).reshape(cochlea.n))
+    ds = _tones_dataset(cochlea, stim, data, method, rtol)
+    ds = ds.assign_coords(component=("component", np.arange(-K, K + 1)),
+                          component_rad_s=("component", wp + D * np.arange(-K, K + 1), {"units": "rad/s"}))
+    return _finish(ds, strict)
+
+
+def _tones_dataset(cochlea, stim: Tones, data: dict, method: str, rtol: float) -> xr.Dataset:
+    ds = xr.Dataset(
+        {k: (d, v) for k, (d, v) in data.items()},
+        coords={
+            "tone": np.arange(stim.n_tones),
+            "tone_rad_s": ("tone", stim.freq_rad_s, {"units": "rad/s", "long_name": "tone frequency"}),
+            "tone_amplitude": ("tone", stim.amplitude, {"units": AMPLITUDE_UNITS}),
+            "oscillator": cochlea.oscillator,
+            "cf_rad_s": ("oscillator", cochlea.cf_rad_s, {"units": "rad/s"}),
+        },
+    )
+    ds["response"].attrs.update(long_name="complex response of z_j at each tone frequency", units=AMPLITUDE_UNITS)
+    ds["amplitude"].attrs.update(long_name="|response|", units=AMPLITUDE_UNITS)
+    ds.attrs.update(cochlea.attrs())
+    ds.attrs.update(method=method, rtol=rtol)
+    return ds
+
+
+def _tones_time(cochlea: Cochlea, stim: Tones, rtol: float, strict: bool, max_time_s: float) -> xr.Dataset:
+    """Three or more tones: the response is quasi-periodic, so the whole chain is integrated and each tone
+    demodulated with a Blackman-Harris window; two successive windows must agree to ``rtol``."""
+    w = stim.freq_rad_s
+    w_ref = 0.5 * (w.min() + w.max())
+    nu = w - w_ref
+    amp = stim.complex_amplitudes()
+    c_h = td.step_size_constant(rtol)
+    h = td.chain_step(cochlea.cf_rad_s, cochlea.mu, nu, amp, w_ref, c_h)
+    gaps = np.diff(np.sort(w))
+    sigma = float(np.min(cochlea.cf_rad_s * np.maximum(np.abs(cochlea.mu), 1e-3)))
+    # a window resolves tones 16 main-lobe widths apart and outlasts the slowest decay
+    window = max(16 * 2 * np.pi / gaps.min(), 2.0 / sigma)
+    n_win = int(np.ceil(window / h))
+    every = max(1, n_win // 4096)
+    n_win = every * int(np.ceil(n_win / every))
+    u = np.zeros(cochlea.n, dtype=complex)
+    t = 0.0
+    prev = None
+    change = np.inf
+    converged = False
+    while t < max_time_s:
+        rec = np.empty((n_win // every, cochlea.n), dtype=complex)
+        t0 = t
+        t = td.integrate_chain(u, cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, w_ref, amp, nu, t0, h, n_win,
+                               every, rec)
+        times = t0 + every * h * np.arange(rec.shape[0])
+        cur = td.demodulate(rec, times, nu)  # (tone, oscillator), rotating frame
+        if prev is not None:
+            scale = np.maximum(np.abs(cur), 1e-6 * np.abs(cur).max(axis=0, keepdims=True))
+            change = float(np.max(np.abs(cur - prev) / scale))
+            if change <= rtol:
+                converged = True
+                break
+        prev = cur
+    # demodulated against exp(i nu_k t) with absolute t: the lab-frame complex amplitude at w_k
+    data = {"response": (("tone", "oscillator"), cur), "amplitude": (("tone", "oscillator"), np.abs(cur)),
+            "converged": (("oscillator",), np.full(cochlea.n, converged))}
+    ds = _tones_dataset(cochlea, stim, data, "time", rtol)
+    ds.attrs.update(tolerance_reached=change, simulated_time_s=t, step_s=h,
+                    demodulation="Blackman-Harris window over the last window of %.4g s" % (n_win * h))
+    return _finish(ds, strict)

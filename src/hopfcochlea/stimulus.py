@@ -1,0 +1,153 @@
+"""Stimuli: the paper's two-tone probe/suppressor grid and general sums of tones.
+
+The external input (paper, Eq. 2) is ``F_ext(t) = sum_k a_k exp(i (w_k t + phi_k))``; for two tones
+``F_ext = f e^{i w_p t} + g e^{i w_s t}`` with ``w_s = r w_p``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .model import Cochlea
+from .units import db_spl_to_amplitude
+
+#: Order of the grid dimensions of a two-tone result (the level axis last: continuation runs along it).
+GRID_DIMS = ("sup_ratio", "probe_db", "sup_db")
+
+
+def _as_axis(name: str, value: ArrayLike) -> np.ndarray:
+    a = np.asarray(value, dtype=float)
+    if a.ndim > 1:
+        raise ValueError(f"{name}: need a scalar or a 1-D array, got shape {a.shape}")
+    if a.size == 0:
+        raise ValueError(f"{name}: empty array")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: every value must be finite")
+    a = a.copy()
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class TwoTone:
+    """Probe and suppressor tones (paper, Sec. III), on the full grid of any array arguments.
+
+    Parameters
+    ----------
+    probe_db, sup_db : probe and suppressor levels, dB SPL (scalar or 1-D).
+    sup_ratio : ``r = w_s / w_p`` (scalar or 1-D, positive, != 1). r > 1: high-side (HSS), r < 1: low-side.
+    probe_rad_s : probe frequency; default the CF of ``probe_oscillator``.
+    probe_oscillator : 1-based oscillator whose CF is the probe frequency (paper: 5, 6250 rad/s).
+    probe_phase_rad, sup_phase_rad : phases of ``f`` and ``g`` (the paper uses real f, g >= 0).
+    """
+
+    probe_db: np.ndarray
+    sup_db: np.ndarray
+    sup_ratio: np.ndarray
+    probe_rad_s: float | None = None
+    probe_oscillator: int = 5
+    probe_phase_rad: float = 0.0
+    sup_phase_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("probe_db", "sup_db", "sup_ratio"):
+            object.__setattr__(self, name, _as_axis(name, getattr(self, name)))
+        if np.any(self.sup_ratio <= 0):
+            raise ValueError("sup_ratio: must be positive")
+        if np.any(self.sup_ratio == 1.0):
+            raise ValueError("sup_ratio: must differ from 1 (equal frequencies make one tone)")
+        if self.probe_rad_s is not None:
+            w = float(self.probe_rad_s)
+            if not np.isfinite(w) or w <= 0:
+                raise ValueError(f"probe_rad_s: need a finite positive frequency, got {self.probe_rad_s!r}")
+            object.__setattr__(self, "probe_rad_s", w)
+        if int(self.probe_oscillator) != self.probe_oscillator or self.probe_oscillator < 1:
+            raise ValueError(f"probe_oscillator: need an integer >= 1, got {self.probe_oscillator!r}")
+        object.__setattr__(self, "probe_oscillator", int(self.probe_oscillator))
+        for name in ("probe_phase_rad", "sup_phase_rad"):
+            v = float(getattr(self, name))
+            if not np.isfinite(v):
+                raise ValueError(f"{name}: must be finite")
+            object.__setattr__(self, name, v)
+
+    def probe_frequency(self, cochlea: Cochlea) -> float:
+        """Probe frequency ``w_p`` in rad/s for this cochlea."""
+        if self.probe_rad_s is not None:
+            return self.probe_rad_s
+        if self.probe_oscillator > cochlea.n:
+            raise ValueError(
+                f"probe_oscillator: {self.probe_oscillator} exceeds the number of oscillators ({cochlea.n})"
+            )
+        return float(cochlea.cf_rad_s[self.probe_oscillator - 1])
+
+    def axes(self) -> dict[str, np.ndarray]:
+        """The three grid axes, in ``GRID_DIMS`` order."""
+        return {name: getattr(self, name) for name in GRID_DIMS}
+
+    def array_dims(self) -> tuple[str, ...]:
+        """Names of the axes given as arrays (they become dimensions of the result)."""
+        return tuple(name for name in GRID_DIMS if getattr(self, name).ndim == 1)
+
+    def grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Flattened ``(ratio, f, g)`` (complex amplitudes) over the full grid, level axis fastest."""
+        r, lp, ls = np.meshgrid(
+            np.atleast_1d(self.sup_ratio), np.atleast_1d(self.probe_db), np.atleast_1d(self.sup_db), indexing="ij"
+        )
+        f = np.asarray(db_spl_to_amplitude(lp.ravel())) * np.exp(1j * self.probe_phase_rad)
+        g = np.asarray(db_spl_to_amplitude(ls.ravel())) * np.exp(1j * self.sup_phase_rad)
+        return r.ravel(), f, g
+
+    def grid_shape(self) -> tuple[int, int, int]:
+        return tuple(np.atleast_1d(getattr(self, n)).size for n in GRID_DIMS)  # type: ignore[return-value]
+
+
+@dataclass(frozen=True, eq=False)
+class Tones:
+    """Any finite sum of tones ``F_ext(t) = sum_k a_k exp(i (w_k t + phi_k))`` (time-domain engine).
+
+    Give levels in dB SPL (``level_db``) or amplitudes (``amplitude``), not both.
+    """
+
+    freq_rad_s: np.ndarray
+    level_db: np.ndarray | None = None
+    phase_rad: np.ndarray | None = None
+    amplitude: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        w = np.atleast_1d(np.asarray(self.freq_rad_s, dtype=float))
+        if w.ndim != 1 or w.size < 1:
+            raise ValueError("freq_rad_s: need at least one frequency")
+        if not np.all(np.isfinite(w)) or np.any(w <= 0):
+            raise ValueError("freq_rad_s: every frequency must be finite and positive")
+        if len(np.unique(w)) != w.size:
+            raise ValueError("freq_rad_s: frequencies must be distinct")
+        if (self.level_db is None) == (self.amplitude is None):
+            raise ValueError("Tones: give exactly one of level_db or amplitude")
+        if self.level_db is not None:
+            lev = np.broadcast_to(np.asarray(self.level_db, dtype=float), w.shape).copy()
+            if not np.all(np.isfinite(lev)):
+                raise ValueError("level_db: every level must be finite")
+            amp = np.asarray(db_spl_to_amplitude(lev), dtype=float).reshape(w.shape)
+        else:
+            amp = np.broadcast_to(np.asarray(self.amplitude, dtype=float), w.shape).copy()
+            if not np.all(np.isfinite(amp)) or np.any(amp < 0):
+                raise ValueError("amplitude: every amplitude must be finite and >= 0")
+        ph = np.zeros_like(w) if self.phase_rad is None else np.broadcast_to(
+            np.asarray(self.phase_rad, dtype=float), w.shape).copy()
+        if not np.all(np.isfinite(ph)):
+            raise ValueError("phase_rad: every phase must be finite")
+        for name, a in (("freq_rad_s", w), ("amplitude", amp), ("phase_rad", ph)):
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+        object.__setattr__(self, "level_db", None if self.level_db is None else lev)
+
+    @property
+    def n_tones(self) -> int:
+        return int(self.freq_rad_s.size)
+
+    def complex_amplitudes(self) -> np.ndarray:
+        """``a_k e^{i phi_k}``."""
+        return self.amplitude * np.exp(1j * self.phase_rad)

@@ -1,0 +1,53 @@
+"""Unit conversions used throughout the package (paper, Sec. II).
+
+Sound level: 0 dB SPL corresponds to the input amplitude 1e-4, so
+``amplitude = 1e-4 * 10**(L / 20)`` (20 dB per decade of amplitude).
+Frequencies are rad/s internally; Hz is accepted at the interfaces.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+#: Input amplitude of 0 dB SPL (paper, Sec. II).
+REFERENCE_AMPLITUDE = 1e-4
+
+
+def db_spl_to_amplitude(level_db: ArrayLike) -> np.ndarray | float:
+    """Amplitude ``a = 1e-4 * 10**(L/20)`` of a tone of level ``L`` dB SPL."""
+    out = REFERENCE_AMPLITUDE * np.power(10.0, np.asarray(level_db, dtype=float) / 20.0)
+    return float(out) if out.ndim == 0 else out
+
+
+def amplitude_to_db_spl(amplitude: ArrayLike) -> np.ndarray | float:
+    """Level ``L = 20 log10(a / 1e-4)`` dB SPL of an amplitude ``a`` (``-inf`` for 0)."""
+    with np.errstate(divide="ignore"):
+        out = 20.0 * np.log10(np.asarray(amplitude, dtype=float) / REFERENCE_AMPLITUDE)
+    return float(out) if out.ndim == 0 else out
+
+
+def hz_to_rad_s(f_hz: ArrayLike) -> np.ndarray | float:
+    """Angular frequency ``w = 2 pi f``."""
+    out = 2.0 * np.pi * np.asarray(f_hz, dtype=float)
+    return float(out) if out.ndim == 0 else out
+
+
+def rad_s_to_hz(w_rad_s: ArrayLike) -> np.ndarray | float:
+    """Frequency ``f = w / (2 pi)``."""
+    out = np.asarray(w_rad_s, dtype=float) / (2.0 * np.pi)
+    return float(out) if out.ndim == 0 else out
+
+
+def relative_db(amplitude: ArrayLike, reference: ArrayLike, convention: str = "paper") -> np.ndarray:
+    """Relative response in dB.
+
+    ``convention="paper"``: ``10 log10(A / A_ref)`` as plotted in the paper's Figs. 2, 3 and 6
+    (slopes against the 20 log10 level axis are half of the amplitude-dB ones).
+    ``convention="amplitude"``: ``20 log10(A / A_ref)``, the basilar-membrane convention.
+    """
+    factor = {"paper": 10.0, "amplitude": 20.0}.get(convention)
+    if factor is None:
+        raise ValueError(f"convention must be 'paper' or 'amplitude', got {convention!r}")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return factor * np.log10(np.asarray(amplitude, dtype=float) / np.asarray(reference, dtype=float))
