@@ -1,0 +1,60 @@
+"""Paper Fig. 2: suppression maps ``10 log10(A_j / A_j,30dB)`` over oscillator x suppressor level,
+(A) LSS r = 0.125, (B) HSS r = 8; probe 30 dB SPL at the CF of oscillator 5."""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+from matplotlib.figure import Figure
+
+from ..model import Cochlea
+from ..steady import steady_state
+from ..stimulus import TwoTone
+from .common import PAPER_LEVELS, check_reference, nearest_oscillator, relative_to_reference
+
+RATIOS = (0.125, 8.0)
+
+
+def compute(cochlea: Cochlea | None = None, levels_db=PAPER_LEVELS, ratios=RATIOS, probe_db: float = 30.0,
+            probe_oscillator: int = 5, method: str = "auto") -> xr.Dataset:
+    cochlea = Cochlea.paper() if cochlea is None else cochlea
+    levels = np.asarray(levels_db, float)
+    check_reference(levels)
+    ds = steady_state(cochlea, TwoTone(probe_db, levels, list(ratios), probe_oscillator=probe_oscillator),
+                      method=method)
+    return from_steady(cochlea, ds)
+
+
+def from_steady(cochlea: Cochlea, ds: xr.Dataset, ratios=RATIOS) -> xr.Dataset:
+    """Fig. 2 data from a two-tone result over (sup_ratio, sup_db, oscillator) that holds ``ratios``."""
+    ds = ds.sel(sup_ratio=list(ratios))
+    out = ds[["probe_amplitude", "suppressor_amplitude", "converged"]].copy()
+    out["suppression_db"] = relative_to_reference(ds.probe_amplitude)
+    out["probe_place"] = ((), nearest_oscillator(cochlea, float(ds.probe_rad_s)))
+    out["sup_place"] = ("sup_ratio", [nearest_oscillator(cochlea, float(w)) for w in ds.sup_rad_s.values])
+    out.attrs.update(ds.attrs, figure="Ouchi & Nakao Fig. 2")
+    return out
+
+
+def plot(ds: xr.Dataset) -> Figure:
+    ratios = list(ds.sup_ratio.values)
+    fig = Figure(figsize=(4.2 * len(ratios), 3.8), layout="constrained")
+    axes = fig.subplots(1, len(ratios), squeeze=False)[0]
+    vals = ds.suppression_db.values
+    vmin, vmax = float(np.nanmin(vals)), float(max(np.nanmax(vals), 0.0))
+    osc = ds.oscillator.values
+    lev = ds.sup_db.values
+    for ax, r, tag in zip(axes, ratios, "ABCDEFG", strict=False):
+        m = ds.suppression_db.sel(sup_ratio=r).transpose("sup_db", "oscillator")
+        mesh = ax.pcolormesh(osc, lev, m.values, shading="nearest", cmap="viridis", vmin=vmin, vmax=vmax)
+        top = lev.max() + 0.04 * (lev.max() - lev.min() + 1)
+        ax.plot([int(ds.probe_place)], [top], "v", color="k", ms=9, clip_on=False, label="CF$_{probe}$")
+        ax.plot([int(ds.sup_place.sel(sup_ratio=r))], [top], "o", color="r", ms=8, clip_on=False, label="CF$_{sup}$")
+        side = "LSS" if r < 1 else "HSS"
+        ax.set_title(f"({tag}) {side}, $\\Delta\\omega_{{sup}}$ = {r:g}", pad=14)
+        ax.set_xlabel("oscillator j")
+        ax.set_ylabel("suppressor level (dB SPL)")
+        ax.set_xticks(osc)
+    fig.colorbar(mesh, ax=list(axes), label=r"$10\log_{10}(A_j / A_{j,30\,\mathrm{dB}})$ (dB, paper convention)")
+    axes[0].legend(loc="lower left", fontsize=7, framealpha=0.8)
+    return fig

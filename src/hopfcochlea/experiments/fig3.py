@@ -1,0 +1,51 @@
+"""Paper Fig. 3: at the probe place (oscillator 5), (A) ``10 log10(A_5 / A_5,30dB)`` and
+(B) ``10 log10(B_5 / B_5,30dB)`` vs suppressor level for r = 8, 4 (HSS) and 0.25, 0.125 (LSS)."""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+from matplotlib.figure import Figure
+
+from ..model import Cochlea
+from ..steady import steady_state
+from ..stimulus import TwoTone
+from .common import PAPER_LEVELS, PAPER_RATIOS, check_reference, paper_label, relative_to_reference
+
+
+def compute(cochlea: Cochlea | None = None, levels_db=PAPER_LEVELS, ratios=PAPER_RATIOS, probe_db: float = 30.0,
+            probe_oscillator: int = 5, method: str = "auto") -> xr.Dataset:
+    """Full chain on ``ratios x levels_db``; keeps every oscillator (``probe_amplitude(sup_ratio, sup_db,
+    oscillator)``), the distortion-product spectrum, and the relative responses at the probe place."""
+    cochlea = Cochlea.paper() if cochlea is None else cochlea
+    levels = np.asarray(levels_db, float)
+    check_reference(levels)
+    ds = steady_state(cochlea, TwoTone(probe_db, levels, list(ratios), probe_oscillator=probe_oscillator),
+                      method=method)
+    j = probe_oscillator
+    out = ds.copy()
+    out["probe_rel_db"] = relative_to_reference(ds.probe_amplitude.sel(oscillator=j, drop=True))
+    out["sup_rel_db"] = relative_to_reference(ds.suppressor_amplitude.sel(oscillator=j, drop=True))
+    out.attrs.update(figure="Ouchi & Nakao Fig. 3", probe_oscillator=j)
+    return out
+
+
+def plot(ds: xr.Dataset) -> Figure:
+    fig = Figure(figsize=(9.0, 3.8), layout="constrained")
+    ax_a, ax_b = fig.subplots(1, 2)
+    j = int(ds.attrs["probe_oscillator"])
+    for r in ds.sup_ratio.values:
+        style = "-" if r > 1 else "--"
+        ax_a.plot(ds.sup_db, ds.probe_rel_db.sel(sup_ratio=r), style, label=paper_label(r))
+        ax_b.plot(ds.sup_db, ds.sup_rel_db.sel(sup_ratio=r), style, label=paper_label(r))
+    ax_a.set_ylabel(rf"$10\log_{{10}}(A_{j} / A_{{{j},30\,\mathrm{{dB}}}})$ (dB)")
+    ax_b.set_ylabel(rf"$10\log_{{10}}(B_{j} / B_{{{j},30\,\mathrm{{dB}}}})$ (dB)")
+    ax_a.set_title(f"(A) probe response at oscillator {j}")
+    ax_b.set_title(f"(B) suppressor response at oscillator {j}")
+    for ax in (ax_a, ax_b):
+        ax.set_xlabel("suppressor level (dB SPL)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("paper convention: 10 log10 of amplitude ratios", fontsize=8)
+    return fig
+

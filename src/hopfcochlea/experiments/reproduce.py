@@ -1,0 +1,109 @@
+"""The ``reproduce`` job: every figure, its netCDF data, ``report.md`` and ``claims.json``.
+
+Each :class:`Step` computes into a shared ``results`` dict and writes its files atomically, so a failure
+in a late step never loses (or half-writes) what earlier steps produced.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..io import to_netcdf
+from ..model import Cochlea
+from . import claims as cl
+from . import fig1b, fig2, fig3
+from .common import PAPER_RATIOS
+
+
+@dataclass
+class Step:
+    name: str
+    run: Callable[[dict, Path, Callable], list[Path]]
+
+
+def _write_text(path: Path, text: str) -> Path:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+    return path
+
+
+def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: int = 5) -> list[Step]:
+    """The ordered steps of the job (the CLI shows one progress tick per step)."""
+
+    def do_fig1b(res, out, save_png):
+        mu = float(cochlea.mu[probe_oscillator - 1])
+        ds = fig1b.compute(mu=mu)
+        res["fig1b"] = ds
+        save_png(fig1b.plot(ds), out / "fig1b.png")
+        return [to_netcdf(ds, out / "fig1b.nc"), out / "fig1b.png"]
+
+    def do_fig3(res, out, save_png):
+        ds = fig3.compute(cochlea, levels, PAPER_RATIOS, probe_oscillator=probe_oscillator, method=method)
+        res["fig3"] = ds
+        save_png(fig3.plot(ds), out / "fig3.png")
+        return [to_netcdf(ds, out / "fig3.nc"), out / "fig3.png"]
+
+    def do_fig2(res, out, save_png):
+        ds = fig2.from_steady(cochlea, res["fig3"])  # the same solves as Fig. 3 (r = 0.125 and 8)
+        res["fig2"] = ds
+        save_png(fig2.plot(ds), out / "fig2.png")
+        return [to_netcdf(ds, out / "fig2.nc"), out / "fig2.png"]
+
+    def do_report(res, out, save_png):
+        found = []
+        if "fig2" in res:
+            found += cl.fig2_claims(res["fig2"])
+        if "fig3" in res:
+            found += cl.fig3_claims(res["fig3"])
+        for extra in res.get("claims", []):
+            found.append(extra)
+        res["claim_list"] = found
+        records = [c.as_dict() for c in found]
+        paths = [_write_text(out / "claims.json", json.dumps(records, indent=2) + "\n")]
+        paths.append(_write_text(out / "report.md", report_markdown(cochlea, levels, method, res, found)))
+        return paths
+
+    return [Step("fig1b", do_fig1b), Step("fig3", do_fig3), Step("fig2", do_fig2), Step("report", do_report)]
+
+
+def report_markdown(cochlea: Cochlea, levels: np.ndarray, method: str, res: dict, found: list) -> str:
+    """Human-readable account of the run: model, solver diagnostics, each claim measured."""
+    lines = ["# hopfcochlea reproduction of Ouchi & Nakao (arXiv:1812.08587)", ""]
+    mu = cochlea.mu
+    lines += [
+        f"Model: N = {cochlea.n}, mu = {mu[0]:g}" + (" (varies)" if np.ptp(mu) > 0 else "")
+        + f", CF {cochlea.cf_rad_s[0]:g} .. {cochlea.cf_rad_s[-1]:g} rad/s, coupling {cochlea.coupling:g}.",
+        f"Suppressor levels {levels[0]:g}..{levels[-1]:g} dB SPL ({levels.size} levels); method `{method}`.",
+        "",
+        "Relative responses use the paper's convention 10 log10(A / A_30dB) against the 20 log10 level axis "
+        "unless stated; slopes in the 20 log10 (amplitude-dB) convention are twice as large.",
+        "",
+    ]
+    if "fig3" in res:
+        ds = res["fig3"]
+        lines += ["## Solver diagnostics (Fig. 3 grid)", "",
+                  f"- method: {ds.attrs['method_long']}",
+                  f"- all points converged: {bool(ds.converged.all())}",
+                  f"- tolerance reached: {ds.attrs['tolerance_reached']:.2e}"]
+        if "n_harmonics" in ds:
+            lines.append(f"- harmonics per oscillator: {int(ds.n_harmonics.min())}..{int(ds.n_harmonics.max())}")
+        if "stable" in ds:
+            lines.append(f"- every state stable ({ds.attrs.get('stability', '')}): {bool(ds.stable.all())}, "
+                         f"largest bound {float(ds.floquet_max_real.max()):.3g} 1/s")
+        lines.append("")
+    lines += ["## Claims", "", "| # | claim | measured | expected | holds |", "|---|---|---|---|---|"]
+    for i, c in enumerate(found, 1):
+        m = f"{c.measured:.4g}" if isinstance(c.measured, float) else str(c.measured)
+        lines.append(f"| {i} | {c.claim}<br><sub>{c.quantity}</sub> | {m} | {c.expected} | "
+                     f"{'yes' if c.holds else '**no**'} |")
+    lines += ["", f"{sum(c.holds for c in found)} of {len(found)} claims hold on this run.", ""]
+    for note in res.get("notes", []):
+        lines.append(note)
+    return "\n".join(lines) + "\n"
