@@ -29,6 +29,9 @@ STABILITY = {"none": 0, "bound": 1, "hill": 2}
 HB_MAX_HARMONICS = 256
 #: Harmonics kept by the time-domain engine.
 TD_HARMONICS = 16
+#: Leakage of Blackman-Harris demodulation over 64-bin windows, relative to an oscillator's largest
+#: component (measured 4e-8..1e-7 on the paper chain).
+DEMOD_LEAK = 1e-7
 
 
 def _check(cochlea: Cochlea, method: str, rtol: float) -> None:
@@ -53,6 +56,8 @@ def steady_state(
     stability: str = "bound",
     strict: bool = True,
     max_time_s: float = 30.0,
+    max_harmonics: int = HB_MAX_HARMONICS,
+    min_harmonics: int = 4,
 ) -> xr.Dataset:
     """Steady-state response of ``cochlea`` (paper Eq. 1) to ``stimulus``.
 
@@ -67,6 +72,8 @@ def steady_state(
     strict : raise :class:`NotConvergedError` (carrying the full dataset) if any point did not converge
         or is unstable; with ``strict=False`` such points are returned flagged (``converged``, ``stable``).
     max_time_s : simulated-time budget per oscillator of the time-domain engine.
+    min_harmonics, max_harmonics : range of K harmonic balance may use (it starts at ``min_harmonics`` and
+        doubles K until the out-of-band estimate is below 1e-13 of the largest coefficient).
 
     Returns a Dataset with ``probe_amplitude`` and ``suppressor_amplitude`` (A_j, B_j), their complex values
     ``probe``/``suppressor``, the ``spectrum`` over ``component``, ``converged`` and diagnostics.
@@ -75,13 +82,16 @@ def steady_state(
     _check(cochlea, method, rtol)
     if stability not in STABILITY:
         raise ValueError(f"stability: must be one of {', '.join(STABILITY)}, got {stability!r}")
+    if not (1 <= int(min_harmonics) <= int(max_harmonics) <= 1024):
+        raise ValueError("min_harmonics/max_harmonics: need 1 <= min_harmonics <= max_harmonics <= 1024")
+    hb_k = (int(min_harmonics), int(max_harmonics))
     if isinstance(stimulus, Tones):
         if method == "hb" and stimulus.n_tones > 2:
             raise ValueError("method 'hb' handles one or two tones; use method='time' for more")
         if stimulus.n_tones <= 2 and method != "time":
-            return _tones_via_two_tone(cochlea, stimulus, "hb", rtol, stability, strict, max_time_s)
+            return _tones_via_two_tone(cochlea, stimulus, "hb", rtol, stability, strict, max_time_s, hb_k)
         if stimulus.n_tones <= 2:
-            return _tones_via_two_tone(cochlea, stimulus, "time", rtol, stability, strict, max_time_s)
+            return _tones_via_two_tone(cochlea, stimulus, "time", rtol, stability, strict, max_time_s, hb_k)
         return _tones_time(cochlea, stimulus, rtol, strict, max_time_s)
     if not isinstance(stimulus, TwoTone):
         raise TypeError(f"stimulus: need TwoTone or Tones, got {type(stimulus).__name__}")
@@ -89,12 +99,12 @@ def steady_state(
     ratio, f, g = stimulus.grid()
     shape = stimulus.grid_shape()
     solved = _solve_two_tone(cochlea, np.full(ratio.shape, wp), (ratio - 1.0) * wp, f, g, shape,
-                             "hb" if method == "auto" else method, rtol, stability, max_time_s)
+                             "hb" if method == "auto" else method, rtol, stability, max_time_s, hb_k)
     ds = _two_tone_dataset(cochlea, stimulus, wp, shape, solved, rtol)
     return _finish(ds, strict)
 
 
-def _solve_two_tone(cochlea, wp, D, f, g, shape, method, rtol, stability, max_time_s) -> dict:
+def _solve_two_tone(cochlea, wp, D, f, g, shape, method, rtol, stability, max_time_s, hb_k) -> dict:
     """Solve on the flattened grid; ``shape`` = (lines..., points) with the level axis last."""
     L = int(np.prod(shape[:-1]))
     P = shape[-1]
@@ -102,14 +112,14 @@ def _solve_two_tone(cochlea, wp, D, f, g, shape, method, rtol, stability, max_ti
         coef, k_used, resid, iters, status, tail, floq = hb.solve_lines(
             cochlea.cf_rad_s, cochlea.mu, cochlea.coupling,
             wp.reshape(L, P), D.reshape(L, P), f.reshape(L, P).astype(complex), g.reshape(L, P).astype(complex),
-            4, HB_MAX_HARMONICS, 1e-14, 1e-13, 60, STABILITY[stability],
+            hb_k[0], hb_k[1], 1e-14, 1e-13, 60, STABILITY[stability],
         )
         kmax = int(k_used.max())
-        Kc = HB_MAX_HARMONICS
+        Kc = hb_k[1]
         coef = coef[..., Kc - kmax : Kc + kmax + 1]
         out = {
             "spectrum": coef, "n_harmonics": k_used, "residual": resid, "iterations": iters,
-            "tail": tail, "status": status, "converged": status == hb.OK, "K": kmax,
+            "truncation": tail, "status": status, "converged": status == hb.OK, "K": kmax,
             "stability": {"bound": "contraction bound -w_j(|mu_j| + min|u_j|^2)",
                           "hill": "Hill-matrix Floquet exponents", "none": "not computed"}[stability],
         }
@@ -141,7 +151,7 @@ _VAR_ATTRS = {
     "n_harmonics": ("harmonics K used by harmonic balance (components -K..K)", "1"),
     "residual": ("max |R_n| of the harmonic-balance equations (Eq. 1 / w_j)", AMPLITUDE_UNITS),
     "iterations": ("Newton iterations", "1"),
-    "tail": ("out-of-band correction estimate relative to the largest coefficient", "1"),
+    "truncation": ("out-of-band correction estimate relative to the largest coefficient", "1"),
     "floquet_max_real": ("largest real part of the Floquet exponents (or its upper bound, see attrs)", "1/s"),
     "stable": ("all Floquet exponents have negative real part", "1"),
     "change": ("relative change between the last two demodulation windows", "1"),
@@ -162,7 +172,7 @@ def _two_tone_dataset(cochlea, stimulus: TwoTone, wp: float, shape, solved: dict
     data["suppressor"] = (dims, spec[..., K + 1] if K >= 1 else np.zeros(spec.shape[:-1], complex))
     data["probe_amplitude"] = (dims, np.abs(data["probe"][1]))
     data["suppressor_amplitude"] = (dims, np.abs(data["suppressor"][1]))
-    for name in ("converged", "n_harmonics", "residual", "iterations", "tail", "floquet_max_real", "stable",
+    for name in ("converged", "n_harmonics", "residual", "iterations", "truncation", "floquet_max_real", "stable",
                  "change", "simulated_time_s", "n_steps"):
         if name in solved:
             data[name] = (dims, np.asarray(solved[name]).reshape(*grid, N))
@@ -203,7 +213,7 @@ def _two_tone_dataset(cochlea, stimulus: TwoTone, wp: float, shape, solved: dict
         sup_phase_rad=stimulus.sup_phase_rad,
     )
     if method == "hb":
-        ds.attrs["tolerance_reached"] = float(np.nanmax(ds["tail"].where(ds["converged"]).values, initial=0.0))
+        ds.attrs["tolerance_reached"] = float(np.nanmax(ds["truncation"].where(ds["converged"]).values, initial=0.0))
     else:
         ds.attrs["tolerance_reached"] = float(np.nanmax(ds["change"].values, initial=0.0))
     return ds
@@ -235,7 +245,7 @@ def _finish(ds: xr.Dataset, strict: bool) -> xr.Dataset:
     return ds
 
 
-def _tones_via_two_tone(cochlea, stim: Tones, method, rtol, stability, strict, max_time_s) -> xr.Dataset:
+def _tones_via_two_tone(cochlea, stim: Tones, method, rtol, stability, strict, max_time_s, hb_k) -> xr.Dataset:
     """One or two tones through the two-tone solvers; result over ``tone``."""
     a = stim.complex_amplitudes()
     w = stim.freq_rad_s
@@ -243,7 +253,7 @@ def _tones_via_two_tone(cochlea, stim: Tones, method, rtol, stability, strict, m
     D = float(w[1] - w[0]) if stim.n_tones == 2 else wp  # any D: a single tone has only n = 0
     g = a[1] if stim.n_tones == 2 else 0j
     solved = _solve_two_tone(cochlea, np.array([wp]), np.array([D]), np.array([a[0]]), np.array([g]), (1, 1),
-                             method, rtol, stability, max_time_s)
+                             method, rtol, stability, max_time_s, hb_k)
     K = solved["K"]
     spec = solved["spectrum"].reshape(cochlea.n, 2 * K + 1)
     resp = spec[:, K : K + stim.n_tones].T  # (tone, oscillator)
@@ -287,10 +297,13 @@ def _tones_time(cochlea: Cochlea, stim: Tones, rtol: float, strict: bool, max_ti
     h = td.chain_step(cochlea.cf_rad_s, cochlea.mu, nu, amp, w_ref, c_h)
     gaps = np.diff(np.sort(w))
     sigma = float(np.min(cochlea.cf_rad_s * np.maximum(np.abs(cochlea.mu), 1e-3)))
-    # a window resolves tones 16 main-lobe widths apart and outlasts the slowest decay
-    window = max(16 * 2 * np.pi / gaps.min(), 2.0 / sigma)
+    # a window resolves tones 64 bins apart (Blackman-Harris leakage there ~1e-6) and outlasts the slowest decay
+    window = max(64 * 2 * np.pi / gaps.min(), 4.0 / sigma)
     n_win = int(np.ceil(window / h))
-    every = max(1, n_win // 4096)
+    # record >= 16 samples per period of the fastest rotating-frame tone (and of its intermodulation
+    # lattice up to 4x): a coarser record would alias harmonics onto the demodulated bins
+    nu_max = max(float(np.max(np.abs(nu))), float(gaps.min()))
+    every = max(1, int(np.pi / (16.0 * nu_max * h)))
     n_win = every * int(np.ceil(n_win / every))
     u = np.zeros(cochlea.n, dtype=complex)
     t = 0.0
@@ -305,8 +318,12 @@ def _tones_time(cochlea: Cochlea, stim: Tones, rtol: float, strict: bool, max_ti
         times = t0 + every * h * np.arange(rec.shape[0])
         cur = td.demodulate(rec, times, nu)  # (tone, oscillator), rotating frame
         if prev is not None:
-            scale = np.maximum(np.abs(cur), 1e-6 * np.abs(cur).max(axis=0, keepdims=True))
-            change = float(np.max(np.abs(cur - prev) / scale))
+            # windowed demodulation leaks ~DEMOD_LEAK of an oscillator's largest component into every bin:
+            # changes below twice that are leakage, not transient
+            big = np.abs(rec).max(axis=0, keepdims=True)  # the whole response, not only the tones
+            excess = np.maximum(np.abs(cur - prev) - 2.0 * DEMOD_LEAK * big, 0.0)
+            keep = np.abs(cur) > 1e-9 * big
+            change = float(np.max(excess[keep] / np.abs(cur)[keep], initial=0.0))
             if change <= rtol:
                 converged = True
                 break

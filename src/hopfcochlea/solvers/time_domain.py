@@ -30,6 +30,9 @@ from numba import njit, prange
 from .harmonic_balance import mean_field_guess
 
 TWO_PI = 2.0 * np.pi
+#: Rounding noise per sqrt(step) of fixed-step integration, relative to the largest component
+#: (measured: 1e-15..6e-14 of the largest after 1e3..1e4 steps per window).
+ROUNDING_FLOOR = 2e-16
 
 
 @njit(cache=True, inline="always")
@@ -139,18 +142,37 @@ def _periods(u, lam, w, tab, M, h, n_periods, samples):
 
 
 @njit(cache=True)
-def _dft(samples, D, K):
-    """Fourier coefficients c_n, |n| <= K, of one period sampled at M points (rotating frame)."""
+def _dft(samples, D, K_cap):
+    """Fourier coefficients c_n of one period sampled at M points (rotating frame), |n| <= K with K
+    grown until three successive pairs c_{+-n} fall below 1e-15 of the largest (the rounding level of the
+    stepping; or K_cap)."""
     M = samples.size
     sgn = 1.0 if D > 0 else -1.0
-    c = np.zeros(2 * K + 1, dtype=np.complex128)
-    for i in range(2 * K + 1):
-        n = i - K
-        acc = 0j
-        for m in range(M):
-            acc += samples[m] * np.exp(-1j * sgn * TWO_PI * n * m / M)
-        c[i] = acc / M
-    return c
+    c = np.zeros(2 * K_cap + 1, dtype=np.complex128)
+    cmax = 0.0
+    quiet = 0
+    K = 0
+    for k in range(K_cap + 1):
+        for side in range(2 if k > 0 else 1):
+            n = k if side == 0 else -k
+            acc = 0j
+            rot = np.exp(-1j * sgn * TWO_PI * n / M)
+            ph = 1.0 + 0j
+            for m in range(M):
+                acc += samples[m] * ph
+                ph *= rot
+                if m % 64 == 63:  # re-anchor the recursive phase against drift
+                    ph = np.exp(-1j * sgn * TWO_PI * n * (m + 1) / M)
+            c[n + K_cap] = acc / M
+            cmax = max(cmax, abs(c[n + K_cap]))
+        K = k
+        if k > 0 and abs(c[K_cap + k]) <= 1e-15 * cmax and abs(c[K_cap - k]) <= 1e-15 * cmax:
+            quiet += 1
+            if quiet >= 3:
+                break
+        else:
+            quiet = 0
+    return c[K_cap - K : K_cap + K + 1].copy()
 
 
 @njit(cache=True)
@@ -181,15 +203,15 @@ def step_count(F, w, mu, wp, D, c_h, min_steps):
 
 
 @njit(cache=True)
-def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, K_out, min_steps):
+def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, min_steps):
     """Periodic steady state of one oscillator driven by the periodic forcing ``F`` (coefficients).
 
-    Returns (c (2 K_out + 1), converged, last relative change, simulated time, steps).
+    Returns (c over the resolved harmonics, converged, last relative change, simulated time, steps).
     """
     M = step_count(F, w, mu, wp, D, c_h, min_steps)
     T = TWO_PI / abs(D)
     h = T / M
-    Kd = min(K_out, M // 2 - 1)
+    K_cap = min(M // 2 - 1, 256)
     tab = _forcing_table(F, D, M)
     lam = w * (mu + 1j) - 1j * wp
     guess = mean_field_guess(F, max((F.size - 1) // 2, 1), w, mu, wp, D)
@@ -199,7 +221,7 @@ def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, K_out, min_steps):
     samples = np.empty(M, dtype=np.complex128)
     t = 0.0
     steps = 0
-    c_old = np.zeros(2 * Kd + 1, dtype=np.complex128)
+    c_old = np.zeros(1, dtype=np.complex128)
     have_old = False
     xmin = 0.0
     change = np.inf
@@ -210,25 +232,27 @@ def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, K_out, min_steps):
         u, xmin = _periods(u, lam, w, tab, M, h, n_per, samples)
         t += n_per * T
         steps += n_per * M
-        c = _dft(samples, D, Kd)
+        c = _dft(samples, D, K_cap)
         cmax = 0.0
         for v in c:
             cmax = max(cmax, abs(v))
         if have_old:
             change = 0.0
+            # every component above 1e-9 of the largest must change by less than rtol relative, up to
+            # the rounding noise of fixed-step integration (ROUNDING_FLOOR sqrt(steps) of the largest)
+            noise = ROUNDING_FLOOR * np.sqrt(n_per * M) * cmax
+            Kc = (c.size - 1) // 2
+            Ko = (c_old.size - 1) // 2
             for i in range(c.size):
-                # relative change of each component, floored at 1e-6 of the largest (below that,
-                # rounding of the DFT, not the transient, dominates the change)
-                change = max(change, abs(c[i] - c_old[i]) / max(abs(c[i]), 1e-6 * cmax))
+                n = i - Kc
+                old = c_old[n + Ko] if -Ko <= n <= Ko else 0j
+                if abs(c[i]) > 1e-9 * cmax:
+                    change = max(change, max(abs(c[i] - old) - noise, 0.0) / abs(c[i]))
             if change <= rtol:
-                out = np.zeros(2 * K_out + 1, dtype=np.complex128)
-                out[K_out - Kd : K_out + Kd + 1] = c
-                return out, True, change, t, steps
-        c_old[:] = c
+                return c, True, change, t, steps
+        c_old = c
         have_old = True
-    out = np.zeros(2 * K_out + 1, dtype=np.complex128)
-    out[K_out - Kd : K_out + Kd + 1] = c_old
-    return out, False, change, t, steps
+    return c_old, False, change, t, steps
 
 
 @njit(cache=True)
@@ -251,14 +275,19 @@ def _td_chain_point(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_
     F = np.zeros(3, dtype=np.complex128)
     F[1] = f
     F[2] = g
+    K_out = (coef.shape[1] - 1) // 2
     for j in range(cf.size):
-        c, ok, ch, t, st = td_oscillator(F, cf[j], mu[j], wp, D, rtol, c_h, max_time, K_out, min_steps)
-        coef[j] = c
+        c, ok, ch, t, st = td_oscillator(F, cf[j], mu[j], wp, D, rtol, c_h, max_time, min_steps)
+        Kc = (c.size - 1) // 2
+        for i in range(c.size):
+            n = i - Kc
+            if -K_out <= n <= K_out:
+                coef[j, n + K_out] = c[i]
         conv[j] = ok
         change[j] = ch
         sim_t[j] = t
         steps[j] = st
-        F = kappa * _significant(c, 1e-14)
+        F = kappa * _significant(c, 1e-16)
 
 
 @njit(cache=True, parallel=True)

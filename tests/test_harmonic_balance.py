@@ -1,0 +1,169 @@
+"""Harmonic balance against the exact cascade, the time-domain engine, and the model's invariants."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hopfcochlea import Cochlea, NotConvergedError, Tones, TwoTone, single_tone_response, steady_state
+from hopfcochlea.solvers import harmonic_balance as hb
+
+from .test_time_domain import MODELS
+
+
+@pytest.mark.parametrize("model", range(len(MODELS)))
+def test_single_tone_exact_to_1e12(model):
+    c = MODELS[model]
+    for w in (c.cf_rad_s[0] * 1.1, c.cf_rad_s[c.n // 2], c.cf_rad_s[-1] * 0.5):
+        for lev in (0.0, 50.0, 110.0):
+            exact = single_tone_response(c, w, lev).response.values
+            got = steady_state(c, Tones([w], level_db=[lev]), method="hb").response.isel(tone=0).values
+            assert np.max(np.abs(got - exact) / np.abs(exact)) < 1e-12
+
+
+def test_critical_point_cube_root():
+    c = Cochlea(cf_rad_s=[1e3], mu=0.0)
+    ds = steady_state(c, Tones([1e3], amplitude=[1e-3]), method="hb")
+    assert ds.amplitude.item() == pytest.approx(0.1, rel=1e-12)
+
+
+def _models():
+    n = st.integers(1, 5)
+
+    def build(n, mu, cf1, gamma, jitter, kappa):
+        cf = cf1 * gamma ** -np.arange(n) * (1 + np.array(jitter[:n]))
+        return Cochlea(cf_rad_s=cf, mu=mu, coupling=kappa)
+
+    # lowest CF >= ~300 rad/s and |mu| >= 0.03 keep the slowest settling time near the paper chain's
+    return st.builds(build, n, st.floats(-0.3, -0.03), st.floats(5e3, 1e5), st.floats(1.2, 2.0),
+                     st.lists(st.floats(-0.1, 0.1), min_size=5, max_size=5), st.floats(0.7, 1.2))
+
+
+ratios = st.one_of(st.floats(0.1, 0.85), st.floats(1.2, 9.0), st.sampled_from([np.sqrt(2), 1 / np.pi, np.e]))
+
+
+@settings(max_examples=25)
+@given(model=_models(), ratio=ratios, probe_db=st.floats(0.0, 110.0), sup_db=st.floats(0.0, 110.0),
+       probe_pos=st.floats(0.0, 1.0))
+def test_hb_agrees_with_time_domain(model, ratio, probe_db, sup_db, probe_pos):
+    """1e-6 relative on every probe/suppressor amplitude above 1e-9 of the largest, random models."""
+    wp = float(np.exp(np.log(model.cf_rad_s[0]) * (1 - probe_pos) + np.log(model.cf_rad_s[-1]) * probe_pos))
+    stim = TwoTone(probe_db, sup_db, ratio, probe_rad_s=wp)
+    ref = steady_state(model, stim, method="hb")
+    got = steady_state(model, stim, method="time", rtol=1e-6, max_time_s=60.0)
+    amps = np.concatenate([ref.probe_amplitude.values, ref.suppressor_amplitude.values])
+    test = np.concatenate([got.probe_amplitude.values, got.suppressor_amplitude.values])
+    keep = amps > 1e-9 * amps.max()
+    assert np.max(np.abs(test - amps)[keep] / amps[keep]) < 1e-6
+
+
+def test_hb_agrees_with_time_domain_dense_spectrum():
+    """A strongly nonlinear point with many harmonics (ratio near 1, both tones loud)."""
+    c = Cochlea.geometric(4, 2e4, 1.5, mu=-0.05)
+    stim = TwoTone(95.0, 95.0, 1.25, probe_rad_s=1.2e4)
+    ref = steady_state(c, stim, method="hb")
+    got = steady_state(c, stim, method="time", rtol=1e-7)
+    assert int(ref.n_harmonics.max()) >= 8
+    for n in (-2, -1, 0, 1, 2):
+        a, b = got.spectrum.sel(component=n).values, ref.spectrum.sel(component=n).values
+        assert np.max(np.abs(a - b) / np.abs(b)) < 1e-6, n
+
+
+def test_phase_covariance():
+    """F -> (f e^{i a}, g e^{i b}) maps c_n -> c_n e^{i (a + n (b - a))} (equivariance + time shift)."""
+    c = Cochlea.paper()
+    a, b = 0.7, -2.1
+    base = steady_state(c, TwoTone(40.0, [50.0, 90.0], [8.0, 0.125]), method="hb")
+    rot = steady_state(c, TwoTone(40.0, [50.0, 90.0], [8.0, 0.125], probe_phase_rad=a, sup_phase_rad=b),
+                       method="hb")
+    n = base.component
+    expect = base.spectrum * np.exp(1j * (a + n * (b - a)))
+    scale = np.abs(base.spectrum).max("component")
+    assert float((np.abs(rot.spectrum - expect) / scale).max()) < 1e-10
+
+
+def _power_balance(spec: np.ndarray, forcing: np.ndarray, mu: float) -> float:
+    """mu <|u|^2> - <|u|^4> + Re <conj(u) F> (Parseval), relative to its largest term."""
+    K = (spec.size - 1) // 2
+    P = np.convolve(spec, np.conj(spec[::-1]))  # spectrum of |u|^2
+    u2 = np.sum(np.abs(spec) ** 2)
+    u4 = np.sum(np.abs(P) ** 2)
+    Fp = np.zeros_like(spec)
+    kf = (forcing.size - 1) // 2
+    for i, v in enumerate(forcing):
+        if abs(i - kf) <= K:
+            Fp[i - kf + K] = v
+    cross = np.real(np.sum(np.conj(spec) * Fp))
+    return abs(mu * u2 - u4 + cross) / max(abs(mu) * u2, u4, abs(cross))
+
+
+def test_power_balance():
+    c = Cochlea(cf_rad_s=[5e4, 2e4, 9e3, 4e3], mu=[-0.05, -0.1, -0.02, -0.07], coupling=0.9)
+    ds = steady_state(c, TwoTone(60.0, [40.0, 80.0, 105.0], [3.0, 0.3], probe_rad_s=9e3), method="hb")
+    for r in ds.sup_ratio.values:
+        for lev in ds.sup_db.values:
+            spec = ds.spectrum.sel(sup_ratio=r, sup_db=lev).values
+            K = (spec.shape[1] - 1) // 2
+            F = np.zeros(2 * K + 1, complex)
+            F[K] = 1e-4 * 10 ** (60 / 20)
+            F[K + 1] = 1e-4 * 10 ** (lev / 20)
+            for j in range(c.n):
+                assert _power_balance(spec[j], F, c.mu[j]) < 1e-10
+                F = c.coupling * spec[j]
+
+
+@pytest.mark.parametrize(("ratio", "level"), [(8.0, 100.0), (0.125, 100.0), (1.15, 90.0), (0.9, 110.0), (2.0, 70.0)])
+def test_doubling_k_changes_nothing(ratio, level):
+    c = Cochlea.paper()
+    stim = TwoTone(80.0, level, ratio)
+    ds = steady_state(c, stim, method="hb")
+    K = int(ds.n_harmonics.max())
+    big = steady_state(c, stim, method="hb", min_harmonics=2 * K, max_harmonics=max(2 * K, 8))
+    for var in ("probe_amplitude", "suppressor_amplitude"):
+        assert np.max(np.abs(big[var] - ds[var]) / ds[var]).item() < 1e-10
+    assert int(big.n_harmonics.min()) >= 2 * K
+
+
+def test_floquet_exponents_obey_contraction_bound():
+    c = Cochlea.paper()
+    stim = TwoTone(30.0, [30.0, 70.0, 100.0], [8.0, 4.0, 0.25, 0.125])
+    hill = steady_state(c, stim, method="hb", stability="hill")
+    bound = steady_state(c, stim, method="hb", stability="bound")
+    assert bool(hill.stable.all())
+    assert float((hill.floquet_max_real - bound.floquet_max_real).max()) <= 1e-6 * float(c.cf_rad_s.max())
+    # linear regime: the slowest exponent is the oscillator's own decay w_j mu_j
+    lin = steady_state(c, TwoTone(-60.0, -60.0, 8.0), method="hb", stability="hill")
+    np.testing.assert_allclose(lin.floquet_max_real.values, c.cf_rad_s * c.mu, rtol=1e-6)
+
+
+def test_truncation_limit_is_flagged():
+    c = Cochlea.paper()
+    stim = TwoTone(100.0, 100.0, 1.3)
+    with pytest.raises(NotConvergedError, match="did not converge") as info:
+        steady_state(c, stim, method="hb", min_harmonics=1, max_harmonics=2)
+    ds = info.value.dataset
+    assert not bool(ds.converged.all())
+    assert (ds.truncation.where(~ds.converged) > 1e-13).any()
+
+
+def test_mu_positive_is_an_error():
+    c = Cochlea.geometric(3, 1e4, 2.0, mu=[-0.05, 0.01, -0.05])
+    with pytest.raises(ValueError, match="oscillator\\(s\\) 2"):
+        steady_state(c, TwoTone(30, 60, 2.0, probe_oscillator=2), method="hb")
+
+
+def test_batched_equals_pointwise():
+    """Continuation along the level axis changes nothing against independent solves."""
+    c = Cochlea.paper()
+    levels = np.array([30.0, 55.0, 80.0, 100.0])
+    grid = steady_state(c, TwoTone(30.0, levels, 4.0), method="hb")
+    for lev in levels:
+        one = steady_state(c, TwoTone(30.0, lev, 4.0), method="hb")
+        np.testing.assert_allclose(grid.probe_amplitude.sel(sup_db=lev), one.probe_amplitude, rtol=1e-12)
+
+
+def test_kernel_status_codes():
+    F = np.array([0, 1e-2, 1e-2], complex)
+    c, K, rn, it, status, tail = hb.solve_oscillator(F, 1e4, -0.05, 1e4, 2e3, np.zeros(0, complex), 4, 256,
+                                                      1e-14, 1e-13, 60)
+    assert status == hb.OK and tail < 1e-13 and rn < 1e-14 * 1e-2 * 10

@@ -1,0 +1,97 @@
+"""The compiled time-domain engine against exact solutions and harmonic balance."""
+
+import numpy as np
+import pytest
+
+from hopfcochlea import Cochlea, NotConvergedError, Tones, TwoTone, single_tone_response, steady_state
+from hopfcochlea.solvers import time_domain as td
+from hopfcochlea.solvers.single_tone import single_tone_cascade
+from hopfcochlea.units import db_spl_to_amplitude
+
+MODELS = [
+    Cochlea.paper(),
+    Cochlea.geometric(6, 4e4, 1.6, mu=-0.15, coupling=1.0),
+    # non-geometric CF array, per-oscillator mu, lossy coupling
+    Cochlea(cf_rad_s=[5e4, 3.1e4, 2.9e4, 1.2e4, 4.4e3], mu=[-0.02, -0.08, -0.05, -0.2, -0.01], coupling=0.9),
+]
+
+
+@pytest.mark.parametrize("model", range(len(MODELS)))
+def test_single_tone_matches_exact_cascade(model):
+    c = MODELS[model]
+    for w in (c.cf_rad_s[1], 0.7 * c.cf_rad_s[-1], 1.3 * c.cf_rad_s[0]):
+        for lev in (10.0, 60.0, 100.0):
+            exact = single_tone_response(c, w, lev).response.values
+            ds = steady_state(c, Tones([w], level_db=[lev]), method="time", rtol=1e-6)
+            got = ds.response.isel(tone=0).values
+            assert bool(ds.converged.all())
+            assert np.max(np.abs(got - exact) / np.abs(exact)) < 1e-6, (model, w, lev)
+
+
+def test_linear_gain_and_critical_point():
+    c = Cochlea(cf_rad_s=[3e3], mu=-0.05)
+    ds = steady_state(c, Tones([3e3], amplitude=[1e-8]), method="time")
+    assert ds.amplitude.item() / 1e-8 == pytest.approx(20.0, rel=1e-6)
+    c0 = Cochlea(cf_rad_s=[3e3], mu=0.0)
+    ds0 = steady_state(c0, Tones([3e3], amplitude=[1e-2]), method="time", max_time_s=60.0)
+    assert ds0.amplitude.item() == pytest.approx(1e-2 ** (1 / 3), rel=1e-6)
+
+
+def test_convergence_order_is_four():
+    """Global error of the Lawson RK4 chain integrator vs the exact single-tone solution, lab frame."""
+    c = Cochlea(cf_rad_s=[2e3, 1e3, 5e2], mu=-0.1)
+    w = 1.2e3
+    a = db_spl_to_amplitude(80.0)
+    u_exact = single_tone_cascade(c.cf_rad_s, c.mu, 1.0, w, a)
+    T = 0.05
+    hs, errs = [], []
+    for n in (250, 500, 1000, 2000):
+        h = T / n
+        u = u_exact.astype(complex).copy()  # z(0) on the exact periodic orbit
+        td.integrate_chain(u, c.cf_rad_s, c.mu, 1.0, 0.0, np.array([a + 0j]), np.array([w]), 0.0, h, n, 0,
+                           np.empty((0, 3), complex))
+        errs.append(np.max(np.abs(u - u_exact * np.exp(1j * w * T))))
+        hs.append(h)
+    slope = np.polyfit(np.log(hs), np.log(errs), 1)[0]
+    assert 3.8 < slope < 4.3, (slope, errs)
+
+
+def test_two_tone_matches_hb_on_paper_points(paper):
+    st = TwoTone(30.0, [30.0, 65.0, 100.0], [8.0, 0.125])
+    ref = steady_state(paper, st, method="hb")
+    got = steady_state(paper, st, method="time", rtol=1e-6)
+    for var in ("probe_amplitude", "suppressor_amplitude"):
+        a, b = got[var].values, ref[var].values
+        keep = b > 1e-9 * b.max()
+        assert np.max(np.abs(a - b)[keep] / b[keep]) < 1e-6, var
+
+
+def test_three_tones_windowed_demodulation(paper):
+    """Quasi-periodic input through the whole-chain engine: a third tone of negligible level leaves the
+    two-tone harmonic-balance response unchanged to the demodulation accuracy."""
+    w = np.array([6250.0, 6250.0 * 2.0, 6250.0 * 3.3])
+    lev = np.array([40.0, 40.0, -200.0])
+    ds = steady_state(paper, Tones(w, level_db=lev), method="time", rtol=1e-4)
+    ref = steady_state(paper, Tones(w[:2], level_db=lev[:2]), method="hb")
+    got = ds.response.isel(tone=slice(0, 2)).values
+    exp = ref.response.values
+    keep = np.abs(exp) > 1e-2 * np.abs(ref.spectrum).max("component").values
+    assert bool(ds.converged.all())
+    assert np.max(np.abs(got - exp)[keep] / np.abs(exp)[keep]) < 1e-4
+
+
+def test_not_converged_is_reported():
+    c = Cochlea(cf_rad_s=[1e3], mu=-1e-6)  # settles in ~ 1e3 s
+    with pytest.raises(NotConvergedError) as info:
+        steady_state(c, TwoTone(0.0, 0.0, 2.0, probe_rad_s=1e3), method="time", max_time_s=0.01)
+    ds = info.value.dataset
+    assert not bool(ds.converged.all())
+    assert np.all(np.isfinite(ds.probe_amplitude.values))
+    ds2 = steady_state(c, TwoTone(0.0, 0.0, 2.0, probe_rad_s=1e3), method="time", max_time_s=0.01, strict=False)
+    assert "did not converge" in ds2.attrs["problems"]
+
+
+def test_self_oscillation_rejected(paper):
+    c = Cochlea(cf_rad_s=paper.cf_rad_s, mu=0.02)
+    with pytest.raises(ValueError, match="self-oscillate"):
+        steady_state(c, TwoTone(30, 60, 8), method="time")
