@@ -195,6 +195,7 @@ def theory(
         "probe_amplitude_exact": ds.probe_exact.values.tolist(),
         "probe_amplitude_approx": ds.probe_approx.values.tolist(),
         "asymptotic_slope": slope["paper"],
+        "asymptotic_slope_exact": th.asymptotic_slope(ds, "probe_exact")["paper"],
         "asymptotic_slope_amplitude_db": slope["amplitude"],
         "slope_fit_range_db": slope["range"],
         "approximation": ds.attrs["approximation"],

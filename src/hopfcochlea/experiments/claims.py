@@ -71,41 +71,49 @@ def fig2_claims(ds: xr.Dataset, min_suppression_db: float = 1.0) -> list[Claim]:
     return out
 
 
-def fig3_claims(ds: xr.Dataset, fit_lo: float = 80.0, fit_hi: float | None = None) -> list[Claim]:
-    """Claims 2 and 3 at the probe place: closer ratios suppress more; HSS decays more slowly than LSS;
-    the suppressor response grows differently (fitted slopes, paper convention and amplitude dB)."""
-    fit_hi = float(ds.sup_db.max()) if fit_hi is None else fit_hi
-    top = float(ds.sup_db.max())
-    lev = ds.sup_db.values
-    a = ds.probe_rel_db
-    b = ds.sup_rel_db
-    ratios = [float(r) for r in ds.sup_ratio.values]
-    out = []
+def _ordering_and_decay(a: xr.DataArray, fit_lo: float, fit_hi: float, fig: str, source: str) -> list[Claim]:
+    """Closer ratios suppress more (per side); every HSS slope is shallower than every LSS slope."""
+    top = float(a.sup_db.max())
+    lev = a.sup_db.values
+    ratios = [float(r) for r in a.sup_ratio.values]
     hss = sorted([r for r in ratios if r > 1])
     lss = sorted([r for r in ratios if r < 1], reverse=True)
+    out = []
     for side, group in (("HSS", hss), ("LSS", lss)):
         if len(group) < 2:
             continue
         near, far = group[0], group[-1]
         d = float(a.sel(sup_ratio=near, sup_db=top) - a.sel(sup_ratio=far, sup_db=top))
         out.append(Claim(
-            claim=f"Fig. 3A ({side}): suppression is stronger when the suppressor is closer to the probe "
+            claim=f"{fig} ({side}): suppression is stronger when the suppressor is closer to the probe "
                   f"(r = {near:g} vs {far:g})",
             quantity=f"10 log10(A/A_30dB) at {top:g} dB SPL, r = {near:g} minus r = {far:g} (dB)",
-            measured=d, expected="< 0", holds=d < 0, source="fig3"))
-    slopes = {r: fit_slope(lev, a.sel(sup_ratio=r).values, fit_lo, fit_hi) for r in ratios}
+            measured=d, expected="< 0", holds=d < 0, source=source))
     if hss and lss:
-        s_h = max(slopes[r] for r in hss)
-        s_l = min(slopes[r] for r in lss)
-        shallow_h = min(slopes[r] for r in hss)
-        steep_l = max(slopes[r] for r in lss)
+        slopes = {r: fit_slope(lev, a.sel(sup_ratio=r).values, fit_lo, fit_hi) for r in ratios}
+        shallow_h, steep_h = max(slopes[r] for r in hss), min(slopes[r] for r in hss)
+        shallow_l, steep_l = max(slopes[r] for r in lss), min(slopes[r] for r in lss)
         out.append(Claim(
-            claim="Fig. 3A: the probe response decays much more slowly with suppressor level for HSS than LSS",
+            claim=f"{fig}: the probe response decays much more slowly with suppressor level for HSS than LSS",
             quantity=f"fitted slopes of 10 log10(A/A_30dB) over {fit_lo:g}-{fit_hi:g} dB SPL (dB/dB, paper "
-                     f"convention): steepest HSS / shallowest LSS",
-            measured=f"HSS {shallow_h:.3f}..{s_h:.3f}, LSS {s_l:.3f}..{steep_l:.3f}",
-            expected="every HSS slope shallower than every LSS slope", holds=shallow_h > steep_l, source="fig3"))
-        bs = {r: fit_slope(lev, b.sel(sup_ratio=r).values, ds.sup_db.values.min(), 60.0) for r in ratios}
+                     f"convention)",
+            measured=f"HSS {steep_h:.3f}..{shallow_h:.3f}, LSS {steep_l:.3f}..{shallow_l:.3f}",
+            expected="every HSS slope shallower than every LSS slope", holds=steep_h > shallow_l, source=source))
+    return out
+
+
+def fig3_claims(ds: xr.Dataset, fit_lo: float = 80.0, fit_hi: float | None = None) -> list[Claim]:
+    """Claims 2 and 3 at the probe place: closer ratios suppress more; HSS decays more slowly than LSS
+    (Fig. 3A); the suppressor response grows differently for LSS and HSS (Fig. 3B). Paper convention."""
+    fit_hi = float(ds.sup_db.max()) if fit_hi is None else fit_hi
+    lev = ds.sup_db.values
+    b = ds.sup_rel_db
+    ratios = [float(r) for r in ds.sup_ratio.values]
+    hss = [r for r in ratios if r > 1]
+    lss = [r for r in ratios if r < 1]
+    out = _ordering_and_decay(ds.probe_rel_db, fit_lo, fit_hi, "Fig. 3A", "fig3")
+    if hss and lss:
+        bs = {r: fit_slope(lev, b.sel(sup_ratio=r).values, float(lev.min()), 60.0) for r in ratios}
         bh, bl = np.mean([bs[r] for r in hss]), np.mean([bs[r] for r in lss])
         out.append(Claim(
             claim="Fig. 3B: the suppressor response at the probe place grows differently for LSS and HSS "
@@ -114,4 +122,73 @@ def fig3_claims(ds: xr.Dataset, fit_lo: float = 80.0, fit_hi: float | None = Non
                      "linear growth = 0.5, cube-root compression = 1/6)",
             measured=f"LSS {bl:.3f}, HSS {bh:.3f}", expected="LSS near 0.5, HSS well below it",
             holds=bool(abs(bl - 0.5) < 0.05 and bh < 0.35), source="fig3"))
+    return out
+
+
+#: Rhode & Cooper (1993): LSS suppression rate of the basilar-membrane response, about -0.9 dB/dB. Their
+#: responses are in dB re displacement, i.e. the amplitude (20 log10) convention.
+RHODE_COOPER_LSS_SLOPE = -0.9
+
+
+def theory_claims(fig5_ds: xr.Dataset, fig3_ds: xr.Dataset | None = None, span_db: float = 20.0) -> list[Claim]:
+    """Claim 4: the approximations' asymptotic slopes (-1 LSS, -1/3 HSS, paper convention), fitted over the
+    top ``span_db`` of the theory levels, and the Rhode & Cooper comparison with its convention stated."""
+    from .. import theory as th
+
+    out = []
+    slopes = {}
+    for r in fig5_ds.sup_ratio.values:
+        side = "LSS" if r < 1 else "HSS"
+        s = th.asymptotic_slope(fig5_ds.sel(sup_ratio=r), "probe_approx", span_db)
+        slopes[side] = s
+        expect = th.THEORY_SLOPES[side]
+        out.append(Claim(
+            claim=f"Theory ({side}, r = {r:g}): the probe response decays asymptotically at "
+                  f"{expect:.3g} dB/dB (paper convention)",
+            quantity=f"fitted slope of 10 log10 A_probe (paper approximation) over {s['range'][0]:g}-"
+                     f"{s['range'][1]:g} dB SPL; amplitude convention {s['amplitude']:.4f}",
+            measured=s["paper"], expected=f"{expect:.4f} +- 0.01", holds=abs(s["paper"] - expect) <= 0.01,
+            source="fig5"))
+    if "LSS" in slopes:
+        s = slopes["LSS"]
+        out.append(Claim(
+            claim="Theory: the LSS slope -1 is close to Rhode & Cooper's measured -0.9 dB/dB",
+            quantity="theory LSS slope in the amplitude (20 log10) convention, which Rhode & Cooper's BM data use "
+                     "(the paper's -1 is in 10 log10 and equals -2 in amplitude dB)",
+            measured=s["amplitude"], expected=f"{RHODE_COOPER_LSS_SLOPE} +- 0.2",
+            holds=abs(s["amplitude"] - RHODE_COOPER_LSS_SLOPE) <= 0.2, source="fig5"))
+    if fig3_ds is not None:
+        lev = fig3_ds.sup_db.values
+        hi = float(lev.max())
+        lo = max(float(lev.min()), hi - span_db)
+        lss = [float(r) for r in fig3_ds.sup_ratio.values if r < 1]
+        if lss:
+            vals = [th.fit_slope(lev, fig3_ds.probe_amplitude.sel(sup_ratio=r, oscillator=int(
+                fig3_ds.attrs["probe_oscillator"])).values, lo, hi, "amplitude") for r in lss]
+            out.append(Claim(
+                claim="Full chain: the LSS suppression rate at the probe place compared with Rhode & Cooper's -0.9",
+                quantity=f"fitted slope of 20 log10 A_5 over {lo:g}-{hi:g} dB SPL (amplitude convention), "
+                         f"r = {', '.join(f'{r:g}' for r in lss)}",
+                measured=", ".join(f"{v:.3f}" for v in vals), expected=f"{RHODE_COOPER_LSS_SLOPE} +- 0.2",
+                holds=all(abs(v - RHODE_COOPER_LSS_SLOPE) <= 0.2 for v in vals), source="fig3"))
+    return out
+
+
+def theory_shape_claims(fig6_ds: xr.Dataset, fit_lo: float = 80.0) -> list[Claim]:
+    """Paper Sec. IV: the two-oscillator curves reproduce Fig. 3A qualitatively (same ordering in r, HSS
+    decaying more slowly than LSS), measured on the paper's approximations (Fig. 6)."""
+    return _ordering_and_decay(fig6_ds.rel_approx, fit_lo, float(fig6_ds.sup_db.max()), "Fig. 6 (theory)", "fig6")
+
+
+def faithful_range(comparison_ds: xr.Dataset, tolerance_db: float = 1.0) -> dict:
+    """Per ratio, the suppressor level (dB SPL) up to which the exact two-mode solution and the paper's
+    approximation stay within ``tolerance_db`` of the full chain's 10 log10(A/A_30dB)."""
+    out = {}
+    for r in comparison_ds.sup_ratio.values:
+        row = {}
+        for var in ("gap_exact_db", "gap_approx_db"):
+            gap = np.abs(comparison_ds[var].sel(sup_ratio=r)).values
+            bad = comparison_ds.sup_db.values[gap > tolerance_db]
+            row[var] = float(bad.min()) if bad.size else None
+        out[float(r)] = row
     return out

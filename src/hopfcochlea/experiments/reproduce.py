@@ -17,7 +17,7 @@ import numpy as np
 from ..io import to_netcdf
 from ..model import Cochlea
 from . import claims as cl
-from . import fig1b, fig2, fig3
+from . import comparison, fig1b, fig2, fig3, fig5, fig6, reduction, schematics
 from .common import PAPER_RATIOS
 
 
@@ -56,21 +56,53 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
         save_png(fig2.plot(ds), out / "fig2.png")
         return [to_netcdf(ds, out / "fig2.nc"), out / "fig2.png"]
 
+    mu_p = float(cochlea.mu[probe_oscillator - 1])
+
+    def do_theory(res, out, save_png):
+        # the two-oscillator theory uses the probe place's mu (the paper: mu = -0.05 everywhere)
+        d5 = fig5.compute(mu=mu_p)
+        d6 = fig6.compute(levels, PAPER_RATIOS, mu=mu_p)
+        res["fig5"], res["fig6"] = d5, d6
+        save_png(fig5.plot(d5), out / "fig5.png")
+        save_png(fig6.plot(d6), out / "fig6.png")
+        paths = [to_netcdf(d5, out / "fig5.nc"), out / "fig5.png", to_netcdf(d6, out / "fig6.nc"), out / "fig6.png"]
+        if "fig3" in res:
+            dc = comparison.compute(res["fig3"], d6)
+            res["comparison"] = dc
+            save_png(comparison.plot(dc), out / "theory_vs_chain.png")
+            paths += [to_netcdf(dc, out / "theory_vs_chain.nc"), out / "theory_vs_chain.png"]
+        dr = reduction.compute(levels, PAPER_RATIOS, mu=mu_p, w_p=float(res["fig3"].probe_rad_s)
+                               if "fig3" in res else 6250.0)
+        res["reduction"] = dr
+        paths.append(to_netcdf(dr, out / "two_mode_check.nc"))
+        return paths
+
+    def do_schematics(res, out, save_png):
+        save_png(schematics.fig1a(cochlea), out / "fig1a.png")
+        save_png(schematics.fig4(), out / "fig4.png")
+        paths = [out / "fig1a.png", out / "fig4.png"]
+        if "fig2" in res:
+            save_png(schematics.fig7(res["fig2"]), out / "fig7.png")
+            paths.append(out / "fig7.png")
+        return paths
+
     def do_report(res, out, save_png):
         found = []
         if "fig2" in res:
             found += cl.fig2_claims(res["fig2"])
         if "fig3" in res:
             found += cl.fig3_claims(res["fig3"])
-        for extra in res.get("claims", []):
-            found.append(extra)
-        res["claim_list"] = found
+        if "fig5" in res:
+            found += cl.theory_claims(res["fig5"], res.get("fig3"))
+        if "fig6" in res:
+            found += cl.theory_shape_claims(res["fig6"])
         records = [c.as_dict() for c in found]
         paths = [_write_text(out / "claims.json", json.dumps(records, indent=2) + "\n")]
         paths.append(_write_text(out / "report.md", report_markdown(cochlea, levels, method, res, found)))
         return paths
 
-    return [Step("fig1b", do_fig1b), Step("fig3", do_fig3), Step("fig2", do_fig2), Step("report", do_report)]
+    return [Step("fig1b", do_fig1b), Step("fig3", do_fig3), Step("fig2", do_fig2), Step("theory", do_theory),
+            Step("schematics", do_schematics), Step("report", do_report)]
 
 
 def report_markdown(cochlea: Cochlea, levels: np.ndarray, method: str, res: dict, found: list) -> str:
@@ -104,6 +136,27 @@ def report_markdown(cochlea: Cochlea, levels: np.ndarray, method: str, res: dict
         lines.append(f"| {i} | {c.claim}<br><sub>{c.quantity}</sub> | {m} | {c.expected} | "
                      f"{'yes' if c.holds else '**no**'} |")
     lines += ["", f"{sum(c.holds for c in found)} of {len(found)} claims hold on this run.", ""]
+    if "comparison" in res:
+        lines += ["## Where the two-oscillator reduction is faithful", "",
+                  "Highest suppressor level (dB SPL) below which the theory stays within 1 dB of the full chain's "
+                  "10 log10(A_5/A_5,30dB) (`theory_vs_chain.png`; 'all' = over the whole range):", "",
+                  "| r | exact two-mode | paper approximation |", "|---|---|---|"]
+        for r, row in cl.faithful_range(res["comparison"]).items():
+            cells = ["all" if v is None else f"< {v:g}" for v in (row["gap_exact_db"], row["gap_approx_db"])]
+            lines.append(f"| {r:g} | {cells[0]} | {cells[1]} |")
+        lines.append("")
+    if "reduction" in res:
+        d = res["reduction"]
+        lines += ["## The two-mode ansatz against harmonic balance of the same reduced model", "",
+                  "The ansatz keeps only the probe and suppressor frequencies; the neglected intermodulation "
+                  "components (largest shown relative to A) set its error:", "",
+                  "| r | max neglected / A | max rel. error of A | max rel. error of B |", "|---|---|---|---|"]
+        for r in d.sup_ratio.values:
+            x = d.sel(sup_ratio=r)
+            lines.append(f"| {r:g} | {float(x.im_over_a.max()):.3g} | {float(x.err_a.max()):.3g} | "
+                         f"{float(x.err_b.max()):.3g} |")
+        lines += ["", "For one oscillator (LSS) the error of A is second order in the neglected image component "
+                  "2w_s - w_p: |dA/A| <= 3 (max neglected / A)^2 at every level (tested).", ""]
     for note in res.get("notes", []):
         lines.append(note)
     return "\n".join(lines) + "\n"

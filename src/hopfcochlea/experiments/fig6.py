@@ -1,0 +1,42 @@
+"""Paper Fig. 6: theoretical ``10 log10(A_probe / A_probe,30dB)`` vs suppressor level for r = 8, 4 (HSS)
+and 0.25, 0.125 (LSS), from the paper's approximations; compare with the full chain's Fig. 3A."""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+from matplotlib.figure import Figure
+
+from .. import theory as th
+from ..units import relative_db
+from .common import PAPER_LEVELS, PAPER_RATIOS, REFERENCE_DB, check_reference, paper_label
+
+
+def compute(levels_db=PAPER_LEVELS, ratios=PAPER_RATIOS, probe_db: float = 30.0, mu: float = -0.05) -> xr.Dataset:
+    levels = np.asarray(levels_db, float)
+    check_reference(levels)
+    parts = []
+    for r in ratios:
+        d = th.probe_response(r, levels, probe_db, mu)
+        out = d[["probe_exact", "probe_approx"]]
+        for var in ("probe_exact", "probe_approx"):
+            ref = d[var].sel(sup_db=REFERENCE_DB)
+            out[var.replace("probe", "rel")] = ("sup_db", relative_db(d[var].values, ref.values),
+                                                {"units": "dB", "convention": "paper (10 log10)"})
+        parts.append(out.expand_dims(sup_ratio=[r]))
+    ds = xr.concat(parts, "sup_ratio")
+    ds.attrs.update(figure="Ouchi & Nakao Fig. 6", probe_db=probe_db, mu=mu)
+    return ds
+
+
+def plot(ds: xr.Dataset) -> Figure:
+    fig = Figure(figsize=(5.0, 3.8), layout="constrained")
+    ax = fig.add_subplot()
+    for r in ds.sup_ratio.values:
+        ax.plot(ds.sup_db, ds.rel_approx.sel(sup_ratio=r), "-" if r > 1 else "--", label=paper_label(r))
+    ax.set_xlabel("suppressor level (dB SPL)")
+    ax.set_ylabel(r"$10\log_{10}(A_{probe} / A_{probe,30\,\mathrm{dB}})$ (dB)")
+    ax.set_title("Fig. 6: two-oscillator theory (paper approximations)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return fig
