@@ -121,7 +121,7 @@ def _check_writable(out: Path) -> None:
 def _save_png(fig, path: Path) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
     try:
-        fig.savefig(tmp, dpi=130, format="png")
+        fig.savefig(tmp, dpi=110, format="png")
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
@@ -211,7 +211,8 @@ def theory(
     for col in ("sup dB SPL", "A exact (Eqs. 7-8 / 12-15)", f"A approx ({ds.attrs['approximation']})"):
         table.add_column(col, justify="right")
     for i, L in enumerate(record["sup_db"]):
-        table.add_row(f"{L:g}", f"{record['probe_amplitude_exact'][i]:.6e}", f"{record['probe_amplitude_approx'][i]:.6e}")
+        table.add_row(f"{L:g}", f"{record['probe_amplitude_exact'][i]:.6e}",
+                      f"{record['probe_amplitude_approx'][i]:.6e}")
     console = Console()
     console.print(table)
     console.print(f"asymptotic slope of 10 log10 A over {slope['range'][0]:g}-{slope['range'][1]:g} dB SPL: "

@@ -50,6 +50,8 @@ def open_dataset(path: str | os.PathLike) -> xr.Dataset:
     """Load a file written by :func:`to_netcdf`, rejoining complex pairs."""
     ds = xr.load_dataset(path, engine="netcdf4")
     for name in list(ds.variables):
+        if name not in ds.variables:  # the imaginary half of a pair already joined
+            continue
         tag = ds[name].attrs.get("complex_pair", "")
         if tag.endswith(" real"):
             base = tag[: -len(" real")]

@@ -127,7 +127,6 @@ def _solve_two_tone(cochlea, wp, D, f, g, shape, method, rtol, stability, max_ti
             out["floquet_max_real"] = floq
             out["stable"] = floq < 0
     else:
-        B = L * P
         coef, conv, change, sim_t, steps = td.td_two_tone(
             cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, wp.ravel(), D.ravel(),
             f.ravel().astype(complex), g.ravel().astype(complex),

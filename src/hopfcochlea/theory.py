@@ -8,8 +8,8 @@ respond as ``z = A e^{i w_p t} + B e^{i w_s t}`` (Eq. 6 / Eqs. 13-14). Keeping o
     A^2 [ (|mu| + A^2 + 2 B^2)^2 + d_p^2 ] = f^2,     B^2 [ (|mu| + B^2 + 2 A^2)^2 + d_s^2 ] = g^2,     (TM)
 
 which are Eqs. 7-8 at ``w_c = w_p`` and Eqs. 15-18 for the two oscillators of the HSS model. ``two_mode``
-solves (TM) without further approximation (nested: A^2 is the unique root of a cubic for given B^2, then a
-bracketed scalar root for B^2, with every root in the bracket found).
+solves (TM) without further approximation (``solvers.two_mode``: A^2 is the unique root of a cubic for
+given B^2, then every root of the remaining scalar equation for B^2 is bracketed and bisected).
 
 Paper's approximations:
 
@@ -29,34 +29,13 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 from numpy.typing import ArrayLike
-from scipy.optimize import brentq
 
 from .solvers.cubic import cubic_root
+from .solvers.two_mode import two_mode_array
 from .units import db_spl_to_amplitude
 
 #: Asymptotic slopes of 10 log10 A_probe vs suppressor level implied by the approximations (paper convention).
 THEORY_SLOPES = {"LSS": -1.0, "HSS": -1.0 / 3.0}
-
-
-def _two_mode_one(f: float, g: float, dp: float, ds: float, mu: float) -> tuple[float, float, int]:
-    p = -mu
-    if g == 0.0:
-        return float(cubic_root(p, dp * dp, f * f)), 0.0, 1
-
-    def G(y: float) -> float:
-        x = float(cubic_root(p + 2.0 * y, dp * dp, f * f))
-        return y * ((p + y + 2.0 * x) ** 2 + ds * ds) - g * g
-
-    hi = g ** (2.0 / 3.0)  # y^3 <= g^2
-    grid = np.concatenate([[0.0], np.geomspace(hi * 1e-12, hi, 160)])
-    vals = np.array([G(y) for y in grid])
-    roots = []
-    for i in np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]:
-        roots.append(brentq(G, grid[i], grid[i + 1], xtol=1e-300, rtol=1e-15, maxiter=200))
-    if not roots:  # G(hi) >= 0 always; a root at the end of the grid
-        roots = [hi]
-    y = roots[0]
-    return float(cubic_root(p + 2.0 * y, dp * dp, f * f)), float(y), len(roots)
 
 
 def two_mode(f: ArrayLike, g: ArrayLike, w_p: float, w_s: float, w_c: float, mu: float) -> tuple[np.ndarray, ...]:
@@ -68,13 +47,9 @@ def two_mode(f: ArrayLike, g: ArrayLike, w_p: float, w_s: float, w_c: float, mu:
     if mu > 0:
         raise ValueError("mu > 0: the two-mode equations describe a driven, quiescent oscillator (mu <= 0)")
     fb, gb = np.broadcast_arrays(np.asarray(f, float), np.asarray(g, float))
-    A = np.empty(fb.shape)
-    B = np.empty(fb.shape)
-    n = np.empty(fb.shape, dtype=int)
-    dp, ds = 1.0 - w_p / w_c, 1.0 - w_s / w_c
-    for idx in np.ndindex(fb.shape):
-        x, y, k = _two_mode_one(float(fb[idx]), float(gb[idx]), dp, ds, mu)
-        A[idx], B[idx], n[idx] = np.sqrt(x), np.sqrt(y), k
+    X, Y, n = two_mode_array(np.ascontiguousarray(fb.ravel()), np.ascontiguousarray(gb.ravel()),
+                             1.0 - w_p / w_c, 1.0 - w_s / w_c, float(mu))
+    A, B, n = np.sqrt(X).reshape(fb.shape), np.sqrt(Y).reshape(fb.shape), n.reshape(fb.shape)
     return A, B, n
 
 

@@ -33,7 +33,7 @@ def plot(ds: xr.Dataset) -> Figure:
     for r in ds.sup_ratio.values:
         style = "--" if r > 1 else "-"
         side = "HSS" if r > 1 else "LSS"
-        for ax, ap, ex, name in ((axes[0], "probe_approx", "probe_exact", "A"), (axes[1], "sup_approx", "sup_exact", "B")):
+        for ax, ap, ex in ((axes[0], "probe_approx", "probe_exact"), (axes[1], "sup_approx", "sup_exact")):
             line, = ax.loglog(g, ds[ap].sel(sup_ratio=r), style, label=f"{side} r = {r:g}, paper approximation")
             ax.loglog(g, ds[ex].sel(sup_ratio=r), ":", color=line.get_color(), lw=1, label=f"{side}, exact two-mode")
     axes[0].set_ylabel(r"probe response $A_{probe}$")

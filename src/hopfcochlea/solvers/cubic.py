@@ -13,10 +13,10 @@ converges monotonically from above.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, vectorize
+from numba import njit
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def cubic_root_scalar(p: float, d2: float, a2: float) -> float:
     """Unique root x >= 0 of ``x ((p + x)^2 + d2) = a2`` for p >= 0, d2 >= 0, a2 >= 0."""
     if a2 <= 0.0:
@@ -39,12 +39,16 @@ def cubic_root_scalar(p: float, d2: float, a2: float) -> float:
     return x
 
 
-@vectorize(["float64(float64, float64, float64)"], cache=True)
-def cubic_root(p: float, d2: float, a2: float) -> float:
-    """Vectorised :func:`cubic_root_scalar` (broadcasts over numpy arrays)."""
-    return cubic_root_scalar(p, d2, a2)
+@njit(cache=True)
+def _cubic_root_flat(p, d2, a2):
+    out = np.empty(p.size)
+    for i in range(p.size):
+        out[i] = cubic_root_scalar(p[i], d2[i], a2[i])
+    return out
 
 
-def check_nonnegative_damping(p: np.ndarray) -> None:
-    if np.any(np.asarray(p) < 0):
-        raise ValueError("the cubic has a unique root only for p = -mu >= 0")
+def cubic_root(p, d2, a2) -> np.ndarray | float:
+    """:func:`cubic_root_scalar` broadcast over numpy arrays (compiled lazily, not at import)."""
+    pb, db, ab = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (p, d2, a2)))
+    out = _cubic_root_flat(*(np.ascontiguousarray(v).ravel() for v in (pb, db, ab))).reshape(pb.shape)
+    return float(out) if out.ndim == 0 else out

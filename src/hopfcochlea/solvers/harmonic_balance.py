@@ -107,6 +107,40 @@ def _newton_matrix(a, P, S, K):
 
 
 @njit(cache=True)
+def solve_dense(J, rhs):
+    """x with J x = rhs: Gaussian elimination with partial pivoting (J, rhs overwritten). The systems are
+    small (2(2K+1) <= ~500) and well conditioned; a hand loop compiles far faster than LAPACK bindings."""
+    n = rhs.size
+    for k in range(n):
+        p = k
+        best = abs(J[k, k])
+        for i in range(k + 1, n):
+            if abs(J[i, k]) > best:
+                best = abs(J[i, k])
+                p = i
+        if best == 0.0:
+            raise ZeroDivisionError("singular harmonic-balance Jacobian")
+        if p != k:
+            for m in range(k, n):
+                J[k, m], J[p, m] = J[p, m], J[k, m]
+            rhs[k], rhs[p] = rhs[p], rhs[k]
+        inv = 1.0 / J[k, k]
+        for i in range(k + 1, n):
+            factor = J[i, k] * inv
+            if factor != 0.0:
+                for m in range(k + 1, n):
+                    J[i, m] -= factor * J[k, m]
+                rhs[i] -= factor * rhs[k]
+    x = np.empty(n)
+    for k in range(n - 1, -1, -1):
+        acc = rhs[k]
+        for m in range(k + 1, n):
+            acc -= J[k, m] * x[m]
+        x[k] = acc / J[k, k]
+    return x
+
+
+@njit(cache=True)
 def _norm_inf(x):
     m = 0.0
     for v in x:
@@ -147,7 +181,7 @@ def newton_oscillator(c0, F, w, mu, wp, D, tol, max_iter):
     a = _diag(K, w, mu, wp, D)
     Fp = _pad(F, K)
     c = c0.copy()
-    R, P, S, Q = _residual(c, a, Fp, K)
+    R, P, S, _ = _residual(c, a, Fp, K)
     rn = _norm_inf(R)
     scale = max(_norm_inf(Fp), 1e-300)
     n2 = 2 * K + 1
@@ -159,16 +193,16 @@ def newton_oscillator(c0, F, w, mu, wp, D, tol, max_iter):
         for i in range(n2):
             rhs[i] = -R[i].real
             rhs[n2 + i] = -R[i].imag
-        sol = np.linalg.solve(J, rhs)
+        sol = solve_dense(J, rhs.copy())
         dc = sol[:n2] + 1j * sol[n2:]
         step = 1.0
         accepted = False
         for _ in range(30):  # backtracking: never accept a step that raises the residual
             trial = c + step * dc
-            Rt, Pt, St, Qt = _residual(trial, a, Fp, K)
+            Rt, Pt, St, _ = _residual(trial, a, Fp, K)
             rt = _norm_inf(Rt)
             if rt < rn or rt <= tol * scale:
-                c, R, P, S, Q, rn = trial, Rt, Pt, St, Qt, rt
+                c, R, P, S, rn = trial, Rt, Pt, St, rt
                 accepted = True
                 break
             step *= 0.5
@@ -242,7 +276,7 @@ def floquet_bound(c, w, mu):
     for i in range(c.size):
         rot[i] = np.exp(2j * np.pi * (i - K) / n_t)
     xmin = np.inf
-    for m in range(n_t):
+    for _ in range(n_t):
         acc = 0j
         for i in range(c.size):
             acc += term[i]
@@ -322,44 +356,85 @@ def _solve_chain_point(cf, mu, kappa, wp, D, f, g, starts, start_k, K_min, K_max
         it_out[j] = it
         status_out[j] = st
         tail_out[j] = tail
-        if stability == 2:
-            floq_out[j] = hill_max_real(c, cf[j], mu[j], wp, D)
-        elif stability == 1:
+        if stability == 1:
             floq_out[j] = floquet_bound(c, cf[j], mu[j])
         else:
             floq_out[j] = np.nan
         F = kappa * c
 
 
-@njit(cache=True, parallel=True)
-def solve_lines(cf, mu, kappa, wp, D, f, g, K_min, K_max, tol, tol_k, max_iter, stability):
-    """Batched harmonic balance over ``L`` lines of ``P`` points each (arrays ``D, f, g`` of shape (L, P)).
-
-    Lines run in parallel; along a line each point starts from the previous point's solution
-    (continuation in level). ``stability``: 0 none, 1 the contraction bound, 2 Hill-matrix exponents. Returns coefficients (L, P, N, 2 K_max + 1) and per-oscillator diagnostics.
-    """
-    L, Pn = f.shape
+@njit(cache=True)
+def _solve_line(cf, mu, kappa, wp, D, f, g, K_min, K_max, tol, tol_k, max_iter, stability, coef, k_used, resid,
+                iters, status, tail, floq):
+    """One line of points, each started from the previous point's solution (continuation in level)."""
     N = cf.size
     n2 = 2 * K_max + 1
-    coef = np.zeros((L, Pn, N, n2), dtype=np.complex128)
-    k_used = np.zeros((L, Pn, N), dtype=np.int64)
-    resid = np.zeros((L, Pn, N))
-    iters = np.zeros((L, Pn, N), dtype=np.int64)
-    status = np.zeros((L, Pn, N), dtype=np.int64)
-    tail = np.zeros((L, Pn, N))
-    floq = np.zeros((L, Pn, N))
-    for line in prange(L):
-        start_k = -np.ones(N, dtype=np.int64)
-        starts = np.zeros((N, n2), dtype=np.complex128)
+    start_k = -np.ones(N, dtype=np.int64)
+    starts = np.zeros((N, n2), dtype=np.complex128)
+    for p in range(f.size):
+        _solve_chain_point(cf, mu, kappa, wp[p], D[p], f[p], g[p], starts, start_k, K_min, K_max, tol, tol_k,
+                           max_iter, stability, coef[p], k_used[p], resid[p], iters[p], status[p], tail[p], floq[p])
+        for j in range(N):
+            if status[p, j] == OK:
+                starts[j, :] = coef[p, j, :]
+                start_k[j] = trimmed_k(coef[p, j, K_max - k_used[p, j] : K_max + k_used[p, j] + 1], K_min, tol_k)
+            else:
+                start_k[j] = -1
+
+
+def _allocate(L, Pn, N, K_max):
+    n2 = 2 * K_max + 1
+    return (np.zeros((L, Pn, N, n2), dtype=np.complex128), np.zeros((L, Pn, N), dtype=np.int64),
+            np.zeros((L, Pn, N)), np.zeros((L, Pn, N), dtype=np.int64), np.zeros((L, Pn, N), dtype=np.int64),
+            np.zeros((L, Pn, N)), np.zeros((L, Pn, N)))
+
+
+@njit(cache=True, parallel=True)
+def _lines_parallel(cf, mu, kappa, wp, D, f, g, K_min, K_max, tol, tol_k, max_iter, stability, coef, k_used, resid,
+                    iters, status, tail, floq):
+    for line in prange(f.shape[0]):
+        _solve_line(cf, mu, kappa, wp[line], D[line], f[line], g[line], K_min, K_max, tol, tol_k, max_iter,
+                    stability, coef[line], k_used[line], resid[line], iters[line], status[line], tail[line],
+                    floq[line])
+
+
+#: Below this many lines the serial kernel is used (it compiles faster; parallelism pays only for big grids).
+PARALLEL_MIN_LINES = 8
+
+
+def solve_lines(cf, mu, kappa, wp, D, f, g, K_min, K_max, tol, tol_k, max_iter, stability):
+    """Batched harmonic balance over ``L`` lines of ``P`` points each (arrays ``wp, D, f, g`` of shape (L, P)).
+
+    Lines run in parallel (numba ``prange``) when there are at least ``PARALLEL_MIN_LINES``; along a line each
+    point starts from the previous point's solution (continuation in level). ``stability``: 0 none, 1 the
+    contraction bound, 2 Hill-matrix exponents. Returns coefficients (L, P, N, 2 K_max + 1) and diagnostics
+    (K used, residual, Newton iterations, status, truncation estimate, Floquet value), each (L, P, N).
+    """
+    L, Pn = f.shape
+    out = _allocate(L, Pn, cf.size, K_max)
+    args = (cf, mu, kappa, wp, D, f, g, K_min, K_max, tol, tol_k, max_iter, min(stability, 1), *out)
+    if L >= PARALLEL_MIN_LINES:
+        _lines_parallel(*args)
+    else:
+        for line in range(L):
+            _solve_line(cf, mu, kappa, wp[line], D[line], f[line], g[line], K_min, K_max, tol, tol_k, max_iter,
+                        min(stability, 1), *(a[line] for a in out))
+    coef, k_used, resid, iters, status, tail, floq = out
+    if stability == 2:
+        _hill_pass(coef, k_used, status, cf, mu, wp, D, floq)
+    return out
+
+
+@njit(cache=True)
+def _hill_pass(coef, k_used, status, cf, mu, wp, D, floq):
+    L, Pn, N, n2 = coef.shape
+    Kc = (n2 - 1) // 2
+    for line in range(L):
         for p in range(Pn):
-            _solve_chain_point(cf, mu, kappa, wp[line, p], D[line, p], f[line, p], g[line, p], starts, start_k,
-                               K_min, K_max, tol, tol_k, max_iter, stability, coef[line, p], k_used[line, p],
-                               resid[line, p], iters[line, p], status[line, p], tail[line, p], floq[line, p])
             for j in range(N):
-                if status[line, p, j] == OK:
-                    starts[j, :] = coef[line, p, j, :]
-                    start_k[j] = trimmed_k(coef[line, p, j, K_max - k_used[line, p, j]:
-                                                 K_max + k_used[line, p, j] + 1], K_min, tol_k)
-                else:
-                    start_k[j] = -1
-    return coef, k_used, resid, iters, status, tail, floq
+                if status[line, p, j] != OK:
+                    floq[line, p, j] = np.nan
+                    continue
+                k = k_used[line, p, j]
+                floq[line, p, j] = hill_max_real(coef[line, p, j, Kc - k : Kc + k + 1].copy(), cf[j], mu[j],
+                                                 wp[line, p], D[line, p])

@@ -35,7 +35,7 @@ TWO_PI = 2.0 * np.pi
 ROUNDING_FLOOR = 2e-16
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _nl(u, w, forcing):
     return w * (forcing - (u.real * u.real + u.imag * u.imag) * u)
 
