@@ -118,15 +118,6 @@ def _check_writable(out: Path) -> None:
         raise CliError(f"cannot write to output folder {str(out)!r}: {exc.strerror or exc}") from None
 
 
-def _save_png(fig, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        fig.savefig(tmp, dpi=110, format="png")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
 @app.command()
 def reproduce(
     out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("figures"),
@@ -144,6 +135,7 @@ def reproduce(
 
     from .experiments import reproduce as rep
     from .experiments.common import check_reference, parse_levels
+    from .experiments.render import render_png
 
     lev = parse_levels(levels)
     check_reference(lev)
@@ -160,15 +152,21 @@ def reproduce(
                   TimeElapsedColumn(), transient=False, redirect_stdout=False) as progress:
         task = progress.add_task("reproducing", total=len(steps))
         results: dict = {}
+        pngs: list[Path] = []
+
+        def save_png(plot, args, path: Path) -> None:
+            pngs.append(render_png(plot, args, path))
+
         for step in steps:
             progress.update(task, description=f"computing {step.name}")
             try:
-                written = step.run(results, out, _save_png)
+                written = step.run(results, out, save_png)
             except NotConvergedError as exc:
                 failures.append(f"{step.name}: {exc}")
                 written = []
-            for path in written:
+            for path in [*written, *pngs]:
                 progress.console.print(f"wrote {path}")
+            pngs.clear()
             progress.advance(task)
     if failures:
         raise CliError(f"{len(failures)} step(s) did not converge; first: {failures[0]}", EXIT_NOT_CONVERGED)

@@ -42,7 +42,7 @@ def plot(ds: xr.Dataset) -> Figure:
     axes[1].set_title("(B) response to the suppressor")
     for ax in axes:
         ax.set_xlabel(r"suppressor amplitude $g$ (log; 20 dB per decade)")
-        ax.grid(alpha=0.3, which="both")
+        ax.grid(alpha=0.3)
         ax.legend(fontsize=6)
     s_l, s_h = ds.attrs.get("slope_lss_paper", np.nan), ds.attrs.get("slope_hss_paper", np.nan)
     fig.suptitle(f"Fig. 5: asymptotic slopes of 10 log10 A: LSS {s_l:.3f}, HSS {s_h:.3f} dB/dB (paper convention)",

@@ -24,6 +24,8 @@ from .common import PAPER_RATIOS
 @dataclass
 class Step:
     name: str
+    #: ``run(results, out, save_png)`` computes, writes data files and returns their paths; figures go to
+    #: ``save_png(plot, args, path)`` (e.g. :func:`render.render_png`).
     run: Callable[[dict, Path, Callable], list[Path]]
 
 
@@ -41,20 +43,20 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
         mu = float(cochlea.mu[probe_oscillator - 1])
         ds = fig1b.compute(mu=mu)
         res["fig1b"] = ds
-        save_png(fig1b.plot(ds), out / "fig1b.png")
-        return [to_netcdf(ds, out / "fig1b.nc"), out / "fig1b.png"]
+        save_png(fig1b.plot, (ds,), out / "fig1b.png")
+        return [to_netcdf(ds, out / "fig1b.nc")]
 
     def do_fig3(res, out, save_png):
         ds = fig3.compute(cochlea, levels, PAPER_RATIOS, probe_oscillator=probe_oscillator, method=method)
         res["fig3"] = ds
-        save_png(fig3.plot(ds), out / "fig3.png")
-        return [to_netcdf(ds, out / "fig3.nc"), out / "fig3.png"]
+        save_png(fig3.plot, (ds,), out / "fig3.png")
+        return [to_netcdf(ds, out / "fig3.nc")]
 
     def do_fig2(res, out, save_png):
         ds = fig2.from_steady(cochlea, res["fig3"])  # the same solves as Fig. 3 (r = 0.125 and 8)
         res["fig2"] = ds
-        save_png(fig2.plot(ds), out / "fig2.png")
-        return [to_netcdf(ds, out / "fig2.nc"), out / "fig2.png"]
+        save_png(fig2.plot, (ds,), out / "fig2.png")
+        return [to_netcdf(ds, out / "fig2.nc")]
 
     mu_p = float(cochlea.mu[probe_oscillator - 1])
 
@@ -63,14 +65,14 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
         d5 = fig5.compute(mu=mu_p)
         d6 = fig6.compute(levels, PAPER_RATIOS, mu=mu_p)
         res["fig5"], res["fig6"] = d5, d6
-        save_png(fig5.plot(d5), out / "fig5.png")
-        save_png(fig6.plot(d6), out / "fig6.png")
-        paths = [to_netcdf(d5, out / "fig5.nc"), out / "fig5.png", to_netcdf(d6, out / "fig6.nc"), out / "fig6.png"]
+        save_png(fig5.plot, (d5,), out / "fig5.png")
+        save_png(fig6.plot, (d6,), out / "fig6.png")
+        paths = [to_netcdf(d5, out / "fig5.nc"), to_netcdf(d6, out / "fig6.nc")]
         if "fig3" in res:
             dc = comparison.compute(res["fig3"], d6)
             res["comparison"] = dc
-            save_png(comparison.plot(dc), out / "theory_vs_chain.png")
-            paths += [to_netcdf(dc, out / "theory_vs_chain.nc"), out / "theory_vs_chain.png"]
+            save_png(comparison.plot, (dc,), out / "theory_vs_chain.png")
+            paths.append(to_netcdf(dc, out / "theory_vs_chain.nc"))
         dr = reduction.compute(levels, PAPER_RATIOS, mu=mu_p, w_p=float(res["fig3"].probe_rad_s)
                                if "fig3" in res else 6250.0)
         res["reduction"] = dr
@@ -78,13 +80,11 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
         return paths
 
     def do_schematics(res, out, save_png):
-        save_png(schematics.fig1a(cochlea), out / "fig1a.png")
-        save_png(schematics.fig4(), out / "fig4.png")
-        paths = [out / "fig1a.png", out / "fig4.png"]
+        save_png(schematics.fig1a, (cochlea,), out / "fig1a.png")
+        save_png(schematics.fig4, (), out / "fig4.png")
         if "fig2" in res:
-            save_png(schematics.fig7(res["fig2"]), out / "fig7.png")
-            paths.append(out / "fig7.png")
-        return paths
+            save_png(schematics.fig7, (res["fig2"],), out / "fig7.png")
+        return []
 
     def do_report(res, out, save_png):
         found = []

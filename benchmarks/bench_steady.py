@@ -1,0 +1,127 @@
+"""Speed of hopfcochlea's steady states against what a user would otherwise write (run by hand).
+
+    python benchmarks/bench_steady.py [--skip-ivp] [--ivp-time 1.6]
+
+All numbers come from one run on one machine: harmonic balance (kernel and full API call), the time-domain
+engine, scipy.integrate.solve_ivp (DOP853, rtol 1e-8) on the same chain integrated to steady state and
+demodulated over one common period, the Fig. 3 grid, and ``hopfcochlea reproduce`` cold and warm.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from hopfcochlea import Cochlea, TwoTone, steady_state
+from hopfcochlea.solvers import harmonic_balance as hb
+from hopfcochlea.units import db_spl_to_amplitude
+
+PROBE_DB, SUP_DB, RATIO = 30.0, 60.0, 8.0
+
+
+def best_of(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def ivp_point(c: Cochlea, t_end: float) -> tuple[float, np.ndarray, np.ndarray]:
+    """Lab-frame chain with solve_ivp (complex state), demodulated over the last common period."""
+    wp = float(c.cf_rad_s[4])
+    ws = RATIO * wp
+    f, g = db_spl_to_amplitude(PROBE_DB), db_spl_to_amplitude(SUP_DB)
+    w, mu, kappa = c.cf_rad_s, c.mu, c.coupling
+
+    def rhs(t, z):
+        forcing = np.empty_like(z)
+        forcing[0] = f * np.exp(1j * wp * t) + g * np.exp(1j * ws * t)
+        forcing[1:] = kappa * z[:-1]
+        return w * ((mu + 1j) * z - np.abs(z) ** 2 * z + forcing)
+
+    period = 2 * np.pi / (ws - wp)
+    m = 256
+    t_eval = t_end - period + period * np.arange(m) / m
+    t0 = time.perf_counter()
+    sol = solve_ivp(rhs, (0.0, t_end), np.zeros(c.n, complex), method="DOP853", rtol=1e-8, atol=1e-12,
+                    t_eval=t_eval)
+    elapsed = time.perf_counter() - t0
+    u = sol.y * np.exp(-1j * wp * t_eval)  # probe frame
+    ph = np.exp(-1j * (ws - wp) * t_eval)
+    return elapsed, np.abs(u.mean(axis=1)), np.abs((u * ph).mean(axis=1))
+
+
+def reproduce_time(args: list[str], cache: str) -> float:
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+    exe = str(Path(sys.executable).with_name("hopfcochlea"))
+    with tempfile.TemporaryDirectory() as out:
+        t = time.perf_counter()
+        subprocess.run([exe, "reproduce", "--out", out, *args], check=True, env=env, capture_output=True)
+        return time.perf_counter() - t
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--skip-ivp", action="store_true", help="skip the (slow) solve_ivp reference")
+    ap.add_argument("--ivp-time", type=float, default=1.6, help="simulated seconds for solve_ivp (steady by ~1.5 s)")
+    opts = ap.parse_args()
+    c = Cochlea.paper()
+    stim = TwoTone(PROBE_DB, SUP_DB, RATIO)
+    rows = []
+
+    ref = steady_state(c, stim, method="hb")
+    wp = float(c.cf_rad_s[4])
+    arrs = (np.full((1, 1), wp), np.full((1, 1), (RATIO - 1) * wp), np.full((1, 1), db_spl_to_amplitude(PROBE_DB) + 0j),
+            np.full((1, 1), db_spl_to_amplitude(SUP_DB) + 0j))
+    t_kernel = best_of(lambda: hb.solve_lines(c.cf_rad_s, c.mu, 1.0, *arrs, 4, 256, 1e-14, 1e-13, 60, 1), 200)
+    t_api = best_of(lambda: steady_state(c, stim, method="hb"), 50)
+    steady_state(c, stim, method="time")
+    t_td = best_of(lambda: steady_state(c, stim, method="time"), 5)
+    td = steady_state(c, stim, method="time")
+    err_td = float(np.max(np.abs(td.probe_amplitude / ref.probe_amplitude - 1)))
+    rows += [("one steady state (paper chain, 10 osc.): HB kernel", t_kernel, "residual <= 1e-14"),
+             ("one steady state: HB via steady_state() (Dataset built)", t_api, ""),
+             ("one steady state: time-domain engine, rtol 1e-6", t_td, f"max rel. dev. of A_j from HB {err_td:.1e}")]
+    if not opts.skip_ivp:
+        t_ivp, a_ivp, b_ivp = ivp_point(c, opts.ivp_time)
+        err = float(np.max(np.abs(a_ivp / ref.probe_amplitude.values - 1)))
+        rows.append((f"one steady state: solve_ivp DOP853 rtol 1e-8 ({opts.ivp_time:g} s simulated)", t_ivp,
+                     f"max rel. dev. of A_j from HB {err:.1e}"))
+
+    grid = TwoTone(30.0, np.arange(30.0, 101.0, 1.0), [8.0, 4.0, 0.25, 0.125])
+    steady_state(c, grid)
+    t_grid = best_of(lambda: steady_state(c, grid), 5)
+    rows.append(("Fig. 3 grid, 4 ratios x 71 levels x 10 osc., HB warm", t_grid, ""))
+    grid5 = TwoTone(30.0, np.arange(30.0, 101.0, 5.0), [8.0, 4.0, 0.25, 0.125])
+    t_grid_td = best_of(lambda: steady_state(c, grid5, method="time"), 1)
+    rows.append(("Fig. 3 grid, 5 dB steps (60 points), time domain", t_grid_td, ""))
+
+    with tempfile.TemporaryDirectory() as cache:
+        rows.append(("hopfcochlea reproduce (1 dB steps), cold: empty numba cache", reproduce_time([], cache), ""))
+        rows.append(("hopfcochlea reproduce (1 dB steps), warm", reproduce_time([], cache), ""))
+        rows.append(("hopfcochlea reproduce --method time --levels 30:100:5, warm",
+                     reproduce_time(["--method", "time", "--levels", "30:100:5"], cache), ""))
+
+    print(f"machine: {os.cpu_count()} cores; python {sys.version.split()[0]}\n")
+    print("| task | time | note |\n|---|---|---|")
+    for name, t, note in rows:
+        shown = f"{t * 1e3:.3g} ms" if t < 1 else f"{t:.3g} s"
+        print(f"| {name} | {shown} | {note} |")
+    if not opts.skip_ivp:
+        print(f"\nspeed-up over solve_ivp: HB kernel {t_ivp / t_kernel:.3g}x, HB API {t_ivp / t_api:.3g}x, "
+              f"time domain {t_ivp / t_td:.3g}x")
+
+
+if __name__ == "__main__":
+    main()
