@@ -167,3 +167,14 @@ def test_kernel_status_codes():
     c, K, rn, it, status, tail = hb.solve_oscillator(F, 1e4, -0.05, 1e4, 2e3, np.zeros(0, complex), 4, 256,
                                                       1e-14, 1e-13, 60)
     assert status == hb.OK and tail < 1e-13 and rn < 1e-14 * 1e-2 * 10
+
+
+def test_parallel_kernel_equals_serial():
+    """Grids of >= PARALLEL_MIN_LINES lines run on numba threads; the result is the same."""
+    c = Cochlea.paper()
+    ratios = [8.0, 4.0, 2.0, 1.5, 0.7, 0.5, 0.25, 0.125]
+    assert len(ratios) >= hb.PARALLEL_MIN_LINES
+    par = steady_state(c, TwoTone(30.0, [40.0, 70.0, 100.0], ratios), method="hb")
+    for r in (8.0, 0.5):
+        ser = steady_state(c, TwoTone(30.0, [40.0, 70.0, 100.0], r), method="hb")
+        np.testing.assert_array_equal(par.probe_amplitude.sel(sup_ratio=r).values, ser.probe_amplitude.values)

@@ -95,3 +95,19 @@ def test_self_oscillation_rejected(paper):
     c = Cochlea(cf_rad_s=paper.cf_rad_s, mu=0.02)
     with pytest.raises(ValueError, match="self-oscillate"):
         steady_state(c, TwoTone(30, 60, 8), method="time")
+
+
+def test_chain_integrator_carries_state_across_chunks():
+    """Integrating in chunks (state and time carried over) is the same computation as one long call."""
+    c = Cochlea.paper()
+    amp = np.array([1e-2 + 0j, 3e-3j])
+    nu = np.array([0.0, 1.7e4])
+    h = 2e-7
+    u1 = np.zeros(c.n, complex)
+    td.integrate_chain(u1, c.cf_rad_s, c.mu, 1.0, 6250.0, amp, nu, 0.0, h, 3000, 0, np.empty((0, c.n), complex))
+    u2 = np.zeros(c.n, complex)
+    t = 0.0
+    for n in (1000, 1500, 500):
+        t = td.integrate_chain(u2, c.cf_rad_s, c.mu, 1.0, 6250.0, amp, nu, t, h, n, 0, np.empty((0, c.n), complex))
+    assert t == pytest.approx(3000 * h, rel=1e-14)
+    np.testing.assert_allclose(u2, u1, rtol=1e-12, atol=1e-18)

@@ -50,5 +50,5 @@ def _cubic_root_flat(p, d2, a2):
 def cubic_root(p, d2, a2) -> np.ndarray | float:
     """:func:`cubic_root_scalar` broadcast over numpy arrays (compiled lazily, not at import)."""
     pb, db, ab = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (p, d2, a2)))
-    out = _cubic_root_flat(*(np.ascontiguousarray(v).ravel() for v in (pb, db, ab))).reshape(pb.shape)
+    out = _cubic_root_flat(*(np.array(v, dtype=float).ravel() for v in (pb, db, ab))).reshape(pb.shape)
     return float(out) if out.ndim == 0 else out
