@@ -111,3 +111,28 @@ def test_chain_integrator_carries_state_across_chunks():
         t = td.integrate_chain(u2, c.cf_rad_s, c.mu, 1.0, 6250.0, amp, nu, t, h, n, 0, np.empty((0, c.n), complex))
     assert t == pytest.approx(3000 * h, rel=1e-14)
     np.testing.assert_allclose(u2, u1, rtol=1e-12, atol=1e-18)
+
+
+def test_time_domain_invariants():
+    """Phase covariance and power balance (DESIGN Sec. 5) hold for the time-domain spectra to its tolerance."""
+    c = Cochlea.geometric(5, 5e4, 2.0, mu=-0.08)
+    kw = {"probe_rad_s": 1.25e4}
+    base = steady_state(c, TwoTone(50.0, 80.0, 2.7, **kw), method="time", rtol=1e-7)
+    a, b = 1.1, -0.4
+    rot = steady_state(c, TwoTone(50.0, 80.0, 2.7, probe_phase_rad=a, sup_phase_rad=b, **kw), method="time",
+                       rtol=1e-7)
+    n = base.component
+    expect = base.spectrum * np.exp(1j * (a + n * (b - a)))
+    scale = np.abs(base.spectrum).max("component")
+    assert float((np.abs(rot.spectrum - expect) / scale).max()) < 1e-6
+    # power balance per oscillator: mu <|u|^2> - <|u|^4> + Re <conj(u) F> = 0
+    spec = base.spectrum.values
+    K = spec.shape[1] // 2
+    F = np.zeros(2 * K + 1, complex)
+    F[K], F[K + 1] = db_spl_to_amplitude(50.0), db_spl_to_amplitude(80.0)
+    for j in range(c.n):
+        u = spec[j]
+        P = np.convolve(u, np.conj(u[::-1]))
+        u2, u4, cross = np.sum(np.abs(u) ** 2), np.sum(np.abs(P) ** 2), np.real(np.sum(np.conj(u) * F))
+        assert abs(c.mu[j] * u2 - u4 + cross) / max(abs(c.mu[j]) * u2, u4, abs(cross)) < 1e-6
+        F = c.coupling * u

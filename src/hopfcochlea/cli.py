@@ -53,6 +53,7 @@ CF1_OPT = Annotated[float, typer.Option("--cf1", help="CF of oscillator 1, rad/s
 GAMMA_OPT = Annotated[float, typer.Option("--gamma", help="CF ratio of neighbours, w_j = w_1 gamma^-(j-1)")]
 COUPLING_OPT = Annotated[float, typer.Option("--coupling", help="feed-forward gain kappa")]
 PROBE_OSC_OPT = Annotated[int, typer.Option("--probe-oscillator", help="oscillator whose CF is the probe (1-based)")]
+METHOD_OPT = Annotated[str, typer.Option("--method", help="auto | hb | time")]
 
 
 @app.command()
@@ -66,7 +67,7 @@ def steady(
     gamma: GAMMA_OPT = 2.0,
     probe_oscillator: PROBE_OSC_OPT = 5,
     coupling: COUPLING_OPT = 1.0,
-    method: Annotated[str, typer.Option("--method", help="auto | hb | time")] = "auto",
+    method: METHOD_OPT = "auto",
     rtol: Annotated[float, typer.Option("--rtol", help="relative tolerance")] = 1e-6,
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
 ) -> None:
@@ -122,7 +123,7 @@ def _check_writable(out: Path) -> None:
 def reproduce(
     out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("figures"),
     levels: Annotated[str, typer.Option("--levels", help="suppressor levels START:STOP:STEP, dB SPL")] = "30:100:1",
-    method: Annotated[str, typer.Option("--method", help="auto | hb | time")] = "auto",
+    method: METHOD_OPT = "auto",
     n: N_OPT = 10,
     mu: MU_OPT = -0.05,
     cf1: CF1_OPT = 1e5,
