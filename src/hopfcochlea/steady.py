@@ -211,33 +211,31 @@ def _two_tone_dataset(cochlea, stimulus: TwoTone, wp: float, shape, solved: dict
         probe_phase_rad=stimulus.probe_phase_rad,
         sup_phase_rad=stimulus.sup_phase_rad,
     )
-    if method == "hb":
-        ds.attrs["tolerance_reached"] = float(np.nanmax(ds["truncation"].where(ds["converged"]).values, initial=0.0))
-    else:
-        ds.attrs["tolerance_reached"] = float(np.nanmax(ds["change"].values, initial=0.0))
+    conv = np.asarray(solved["converged"]).ravel()
+    err = np.asarray(solved["truncation"] if method == "hb" else solved["change"], dtype=float).ravel()
+    ds.attrs["tolerance_reached"] = float(np.max(err[conv], initial=0.0)) if method == "hb" else \
+        float(np.max(err, initial=0.0))
     return ds
 
 
-def _grid_label(ds: xr.Dataset, mask: xr.DataArray) -> str:
-    idx = np.argwhere(mask.values)
-    if idx.size == 0:
-        return ""
-    point = {d: ds[d].values[i] for d, i in zip(mask.dims, idx[0], strict=True)}
-    return ", ".join(f"{k}={v:g}" for k, v in point.items())
+def _grid_label(ds: xr.Dataset, dims: tuple, mask: np.ndarray) -> str:
+    first = np.argwhere(mask)[0]
+    return ", ".join(f"{d}={ds[d].values[i]:g}" for d, i in zip(dims, first, strict=True))
 
 
 def _finish(ds: xr.Dataset, strict: bool) -> xr.Dataset:
     notes = []
-    bad = ~ds["converged"]
-    if bool(bad.any()):
-        total = ds["converged"].size
-        notes.append(f"{ds.attrs['method']} did not converge at {int(bad.sum())} of {total} "
-                     f"(point, oscillator) pairs, first at {_grid_label(ds, bad)}")
+    conv = ds["converged"]
+    dims, ok = conv.dims, conv.values
+    if not ok.all():
+        notes.append(f"{ds.attrs['method']} did not converge at {int((~ok).sum())} of {ok.size} "
+                     f"(point, oscillator) pairs, first at {_grid_label(ds, dims, ~ok)}")
     if "stable" in ds:
-        unstable = ~ds["stable"] & ds["converged"]
-        if bool(unstable.any()):
+        unstable = ~ds["stable"].transpose(*dims).values & ok
+        if unstable.any():
             notes.append(f"the steady state found is unstable (a Floquet exponent has positive real part) at "
-                         f"{int(unstable.sum())} (point, oscillator) pairs, first at {_grid_label(ds, unstable)}")
+                         f"{int(unstable.sum())} (point, oscillator) pairs, first at "
+                         f"{_grid_label(ds, dims, unstable)}")
     ds.attrs["problems"] = "; ".join(notes) if notes else "none"
     if notes and strict:
         raise NotConvergedError(notes[0] + "; see the dataset's converged/stable flags", dataset=ds)
