@@ -336,50 +336,37 @@ def trimmed_k(c, K_min, tol_k):
 
 
 @njit(cache=True)
-def _solve_chain_point(cf, mu, kappa, wp, D, f, g, starts, start_k, K_min, K_max, tol, tol_k, max_iter,
-                       stability, c_out, k_out, res_out, it_out, status_out, tail_out, floq_out):
-    N = cf.size
-    Kout = (c_out.shape[1] - 1) // 2
-    F = np.zeros(3, dtype=np.complex128)
-    F[1] = f
-    F[2] = g
-    for j in range(N):
-        if start_k[j] >= 0:
-            cs = starts[j, Kout - start_k[j] : Kout + start_k[j] + 1].copy()
-        else:
-            cs = np.zeros(0, dtype=np.complex128)
-        c, K, rn, it, st, tail = solve_oscillator(F, cf[j], mu[j], wp, D, cs, K_min, K_max, tol, tol_k,
-                                                  max_iter)
-        c_out[j, :] = _pad(c, Kout)
-        k_out[j] = K
-        res_out[j] = rn
-        it_out[j] = it
-        status_out[j] = st
-        tail_out[j] = tail
-        if stability == 1:
-            floq_out[j] = floquet_bound(c, cf[j], mu[j])
-        else:
-            floq_out[j] = np.nan
-        F = kappa * c
-
-
-@njit(cache=True)
 def _solve_line(cf, mu, kappa, wp, D, f, g, K_min, K_max, tol, tol_k, max_iter, stability, coef, k_used, resid,
                 iters, status, tail, floq):
-    """One line of points, each started from the previous point's solution (continuation in level)."""
+    """One line of points down the chain; each point starts from the previous point's solution
+    (continuation in level). One compiled function: every extra layer of calls costs compile time."""
     N = cf.size
     n2 = 2 * K_max + 1
     start_k = -np.ones(N, dtype=np.int64)
     starts = np.zeros((N, n2), dtype=np.complex128)
+    empty = np.zeros(0, dtype=np.complex128)
     for p in range(f.size):
-        _solve_chain_point(cf, mu, kappa, wp[p], D[p], f[p], g[p], starts, start_k, K_min, K_max, tol, tol_k,
-                           max_iter, stability, coef[p], k_used[p], resid[p], iters[p], status[p], tail[p], floq[p])
+        F = np.zeros(3, dtype=np.complex128)
+        F[1] = f[p]
+        F[2] = g[p]
         for j in range(N):
-            if status[p, j] == OK:
+            k0 = start_k[j]
+            cs = starts[j, K_max - k0 : K_max + k0 + 1].copy() if k0 >= 0 else empty
+            c, K, rn, it, st, tr = solve_oscillator(F, cf[j], mu[j], wp[p], D[p], cs, K_min, K_max, tol, tol_k,
+                                                    max_iter)
+            coef[p, j, :] = _pad(c, K_max)
+            k_used[p, j] = K
+            resid[p, j] = rn
+            iters[p, j] = it
+            status[p, j] = st
+            tail[p, j] = tr
+            floq[p, j] = floquet_bound(c, cf[j], mu[j]) if stability == 1 else np.nan
+            if st == OK:
                 starts[j, :] = coef[p, j, :]
-                start_k[j] = trimmed_k(coef[p, j, K_max - k_used[p, j] : K_max + k_used[p, j] + 1], K_min, tol_k)
+                start_k[j] = trimmed_k(c, K_min, tol_k)
             else:
                 start_k[j] = -1
+            F = kappa * c
 
 
 def _allocate(L, Pn, N, K_max):
