@@ -178,3 +178,11 @@ def test_parallel_kernel_equals_serial():
     for r in (8.0, 0.5):
         ser = steady_state(c, TwoTone(30.0, [40.0, 70.0, 100.0], r), method="hb")
         np.testing.assert_array_equal(par.probe_amplitude.sel(sup_ratio=r).values, ser.probe_amplitude.values)
+
+
+def test_verify_harmonics_reports_k_to_2k_change():
+    c = Cochlea.paper()
+    ds = steady_state(c, TwoTone(30.0, [30.0, 65.0, 100.0], [8.0, 1.3, 0.125]), method="hb", verify_harmonics=True)
+    assert float(ds.doubling_change.max()) < 1e-10
+    assert bool(ds.converged.all())
+    assert ds.doubling_change.dims == ("sup_ratio", "sup_db", "oscillator")

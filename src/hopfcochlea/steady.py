@@ -13,6 +13,8 @@ paper Fig. 3A), n = 1 the suppressor (B_j = |c_1|, Fig. 3B), n = -1 the distorti
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import xarray as xr
 
@@ -32,6 +34,19 @@ TD_HARMONICS = 16
 #: Leakage of Blackman-Harris demodulation over 64-bin windows, relative to an oscillator's largest
 #: component (measured 4e-8..1e-7 on the paper chain).
 DEMOD_LEAK = 1e-7
+
+
+@dataclass(frozen=True)
+class _Options:
+    """Solver settings of one ``steady_state`` call."""
+
+    method: str
+    rtol: float
+    stability: str
+    max_time_s: float
+    k_min: int
+    k_max: int
+    verify_harmonics: bool
 
 
 def _check(cochlea: Cochlea, method: str, rtol: float) -> None:
@@ -58,6 +73,7 @@ def steady_state(
     max_time_s: float = 30.0,
     max_harmonics: int = HB_MAX_HARMONICS,
     min_harmonics: int = 4,
+    verify_harmonics: bool = False,
 ) -> xr.Dataset:
     """Steady-state response of ``cochlea`` (paper Eq. 1) to ``stimulus``.
 
@@ -74,6 +90,9 @@ def steady_state(
     max_time_s : simulated-time budget per oscillator of the time-domain engine.
     min_harmonics, max_harmonics : range of K harmonic balance may use (it starts at ``min_harmonics`` and
         doubles K until the out-of-band estimate is below 1e-13 of the largest coefficient).
+    verify_harmonics : solve every harmonic-balance point again with twice the harmonics and report the
+        largest change of any coefficient (``doubling_change``, relative to the oscillator's largest);
+        points that change by more than 1e-10 are marked not converged.
 
     Returns a Dataset with ``probe_amplitude`` and ``suppressor_amplitude`` (A_j, B_j), their complex values
     ``probe``/``suppressor``, the ``spectrum`` over ``component``, ``converged`` and diagnostics.
@@ -84,53 +103,61 @@ def steady_state(
         raise ValueError(f"stability: must be one of {', '.join(STABILITY)}, got {stability!r}")
     if not (1 <= int(min_harmonics) <= int(max_harmonics) <= 1024):
         raise ValueError("min_harmonics/max_harmonics: need 1 <= min_harmonics <= max_harmonics <= 1024")
-    hb_k = (int(min_harmonics), int(max_harmonics))
-    if isinstance(stimulus, Tones):
-        if method == "hb" and stimulus.n_tones > 2:
+    if isinstance(stimulus, Tones) and stimulus.n_tones > 2:
+        if method == "hb":
             raise ValueError("method 'hb' handles one or two tones; use method='time' for more")
-        if stimulus.n_tones <= 2 and method != "time":
-            return _tones_via_two_tone(cochlea, stimulus, "hb", rtol, stability, strict, max_time_s, hb_k)
-        if stimulus.n_tones <= 2:
-            return _tones_via_two_tone(cochlea, stimulus, "time", rtol, stability, strict, max_time_s, hb_k)
         return _tones_time(cochlea, stimulus, rtol, strict, max_time_s)
-    if not isinstance(stimulus, TwoTone):
+    if not isinstance(stimulus, TwoTone | Tones):
         raise TypeError(f"stimulus: need TwoTone or Tones, got {type(stimulus).__name__}")
+    opts = _Options("time" if method == "time" else "hb", float(rtol), stability, float(max_time_s),
+                    int(min_harmonics), int(max_harmonics), bool(verify_harmonics))
+    if isinstance(stimulus, Tones):
+        return _tones_via_two_tone(cochlea, stimulus, opts, strict)
     wp = stimulus.probe_frequency(cochlea)
     ratio, f, g = stimulus.grid()
     shape = stimulus.grid_shape()
-    solved = _solve_two_tone(cochlea, np.full(ratio.shape, wp), (ratio - 1.0) * wp, f, g, shape,
-                             "hb" if method == "auto" else method, rtol, stability, max_time_s, hb_k)
+    solved = _solve_two_tone(cochlea, np.full(ratio.shape, wp), (ratio - 1.0) * wp, f, g, shape, opts)
     ds = _two_tone_dataset(cochlea, stimulus, wp, shape, solved, rtol)
     return _finish(ds, strict)
 
 
-def _solve_two_tone(cochlea, wp, D, f, g, shape, method, rtol, stability, max_time_s, hb_k) -> dict:
+def _hb_lines(cochlea: Cochlea, wp, D, f, g, L: int, P: int, k_min: int, k_max: int, stability: int):
+    return hb.solve_lines(cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, wp.reshape(L, P), D.reshape(L, P),
+                          f.reshape(L, P).astype(complex), g.reshape(L, P).astype(complex), k_min, k_max,
+                          1e-14, 1e-13, 60, stability)
+
+
+def _solve_two_tone(cochlea, wp, D, f, g, shape, opts: _Options) -> dict:
     """Solve on the flattened grid; ``shape`` = (lines..., points) with the level axis last."""
     L = int(np.prod(shape[:-1]))
     P = shape[-1]
-    if method == "hb":
-        coef, k_used, resid, iters, status, tail, floq = hb.solve_lines(
-            cochlea.cf_rad_s, cochlea.mu, cochlea.coupling,
-            wp.reshape(L, P), D.reshape(L, P), f.reshape(L, P).astype(complex), g.reshape(L, P).astype(complex),
-            hb_k[0], hb_k[1], 1e-14, 1e-13, 60, STABILITY[stability],
-        )
+    if opts.method == "hb":
+        coef, k_used, resid, iters, status, tail, floq = _hb_lines(cochlea, wp, D, f, g, L, P, opts.k_min,
+                                                                   opts.k_max, STABILITY[opts.stability])
         kmax = int(k_used.max())
-        Kc = hb_k[1]
+        Kc = opts.k_max
         coef = coef[..., Kc - kmax : Kc + kmax + 1]
         out = {
             "spectrum": coef, "n_harmonics": k_used, "residual": resid, "iterations": iters,
             "truncation": tail, "status": status, "converged": status == hb.OK, "K": kmax,
             "stability": {"bound": "contraction bound -w_j(|mu_j| + min|u_j|^2)",
-                          "hill": "Hill-matrix Floquet exponents", "none": "not computed"}[stability],
+                          "hill": "Hill-matrix Floquet exponents", "none": "not computed"}[opts.stability],
         }
-        if stability != "none":
+        if opts.stability != "none":
             out["floquet_max_real"] = floq
             out["stable"] = floq < 0
+        if opts.verify_harmonics:
+            k2 = min(max(2 * kmax, opts.k_min), 1024)
+            big = _hb_lines(cochlea, wp, D, f, g, L, P, k2, k2, 0)[0]
+            big = big[..., k2 - kmax : k2 + kmax + 1]
+            scale = np.maximum(np.abs(coef).max(axis=-1), 1e-300)
+            out["doubling_change"] = np.abs(big - coef).max(axis=-1) / scale
+            out["converged"] = out["converged"] & (out["doubling_change"] <= 1e-10)
     else:
         coef, conv, change, sim_t, steps = td.td_two_tone(
             cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, wp.ravel(), D.ravel(),
             f.ravel().astype(complex), g.ravel().astype(complex),
-            rtol / 2.0, td.step_size_constant(rtol), float(max_time_s), TD_HARMONICS, 16,
+            opts.rtol / 2.0, td.step_size_constant(opts.rtol), opts.max_time_s, TD_HARMONICS, 16,
         )
         out = {
             "spectrum": coef.reshape(L, P, *coef.shape[1:]), "converged": conv.reshape(L, P, -1),
@@ -153,6 +180,7 @@ _VAR_ATTRS = {
     "truncation": ("out-of-band correction estimate relative to the largest coefficient", "1"),
     "floquet_max_real": ("largest real part of the Floquet exponents (or its upper bound, see attrs)", "1/s"),
     "stable": ("all Floquet exponents have negative real part", "1"),
+    "doubling_change": ("largest coefficient change from K to 2K harmonics, relative to the largest", "1"),
     "change": ("relative change between the last two demodulation windows", "1"),
     "simulated_time_s": ("simulated time until steady state", "s"),
     "n_steps": ("time steps taken", "1"),
@@ -172,7 +200,7 @@ def _two_tone_dataset(cochlea, stimulus: TwoTone, wp: float, shape, solved: dict
     data["probe_amplitude"] = (dims, np.abs(data["probe"][1]))
     data["suppressor_amplitude"] = (dims, np.abs(data["suppressor"][1]))
     for name in ("converged", "n_harmonics", "residual", "iterations", "truncation", "floquet_max_real", "stable",
-                 "change", "simulated_time_s", "n_steps"):
+                 "doubling_change", "change", "simulated_time_s", "n_steps"):
         if name in solved:
             data[name] = (dims, np.asarray(solved[name]).reshape(*grid, N))
     axes = stimulus.axes()
@@ -242,24 +270,24 @@ def _finish(ds: xr.Dataset, strict: bool) -> xr.Dataset:
     return ds
 
 
-def _tones_via_two_tone(cochlea, stim: Tones, method, rtol, stability, strict, max_time_s, hb_k) -> xr.Dataset:
+def _tones_via_two_tone(cochlea, stim: Tones, opts: _Options, strict: bool) -> xr.Dataset:
     """One or two tones through the two-tone solvers; result over ``tone``."""
     a = stim.complex_amplitudes()
     w = stim.freq_rad_s
     wp = float(w[0])
     D = float(w[1] - w[0]) if stim.n_tones == 2 else wp  # any D: a single tone has only n = 0
     g = a[1] if stim.n_tones == 2 else 0j
-    solved = _solve_two_tone(cochlea, np.array([wp]), np.array([D]), np.array([a[0]]), np.array([g]), (1, 1),
-                             method, rtol, stability, max_time_s, hb_k)
+    solved = _solve_two_tone(cochlea, np.array([wp]), np.array([D]), np.array([a[0]]), np.array([g]), (1, 1), opts)
     K = solved["K"]
     spec = solved["spectrum"].reshape(cochlea.n, 2 * K + 1)
     resp = spec[:, K : K + stim.n_tones].T  # (tone, oscillator)
     data = {"response": (("tone", "oscillator"), resp), "amplitude": (("tone", "oscillator"), np.abs(resp)),
             "spectrum": (("oscillator", "component"), spec)}
-    for name in ("converged", "n_harmonics", "residual", "floquet_max_real", "stable", "change", "n_steps"):
+    for name in ("converged", "n_harmonics", "residual", "floquet_max_real", "stable", "doubling_change", "change",
+                 "n_steps"):
         if name in solved:
             data[name] = (("oscillator",), np.asarray(solved[name]).reshape(cochlea.n))
-    ds = _tones_dataset(cochlea, stim, data, method, rtol)
+    ds = _tones_dataset(cochlea, stim, data, opts.method, opts.rtol)
     ds = ds.assign_coords(component=("component", np.arange(-K, K + 1)),
                           component_rad_s=("component", wp + D * np.arange(-K, K + 1), {"units": "rad/s"}))
     return _finish(ds, strict)

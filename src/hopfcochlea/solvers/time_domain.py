@@ -17,9 +17,10 @@ Two engines share the step:
   response has period ``2 pi / |w_s - w_p|`` for every ratio). Each oscillator thus runs at its own step
   and for its own settling time (multirate). Steady state is declared when two successive windows,
   each at least ``1 / sigma_j`` long, give Fourier coefficients that agree to ``rtol``; the window
-  length uses the rigorous contraction bound ``d|delta|/dt <= -w_j (|mu_j| + min|u_j|^2) |delta|``, so the
-  remaining transient is below 0.6 of the last change. Coefficients are the DFT over the last whole
-  period (exact for the periodic state up to aliasing beyond the resolved harmonics).
+  length uses the contraction bound ``d|delta|/dt <= -w_j (|mu_j| + min|u_j|^2) |delta|`` (min |u_j|^2 taken
+  from the previous window and halved), so the remaining transient is below 0.6 of the last change.
+  Coefficients are the DFT over the last whole period (exact for the periodic state up to aliasing beyond
+  the resolved harmonics).
 """
 
 from __future__ import annotations
@@ -226,7 +227,7 @@ def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, min_steps):
     xmin = 0.0
     change = np.inf
     while t < max_time:
-        sigma = w * (abs(mu) + 0.9 * xmin)
+        sigma = w * (abs(mu) + 0.5 * xmin)  # min |u|^2 of the last window, halved for safety
         n_per = 1 if sigma <= 0 else max(1, int(np.ceil(1.0 / (sigma * T))))
         n_per = min(n_per, max(1, int(np.ceil((max_time - t) / T))))
         u, xmin = _periods(u, lam, w, tab, M, h, n_per, samples)
