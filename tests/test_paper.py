@@ -1,6 +1,7 @@
 """The paper's claims (DESIGN Sec. 6, claims 1-3), asserted on data computed by the full chain."""
 
 import numpy as np
+import pytest
 
 from hopfcochlea import Cochlea
 from hopfcochlea.experiments import claims, fig1b, fig2, fig3
@@ -59,3 +60,18 @@ def test_plots_render(fig3_hb, paper):
     for fig in (fig3.plot(fig3_hb), fig2.plot(fig2.from_steady(paper, fig3_hb)), fig1b.plot(fig1b.compute())):
         assert len(fig.axes) >= 1
         fig.canvas.draw()
+
+
+def test_distortion_product_growth_matches_cubic_scaling():
+    """c_{-1} ~ f^2 conj(g) at low levels: 2 and 1 dB/dB (amplitude convention); exact where linear."""
+    from hopfcochlea.experiments import dp_growth
+
+    ds = dp_growth.compute(levels_db=np.arange(-20.0, 21.0, 2.0))
+    found = claims.dp_claims(ds, lo=-20.0, hi=0.0)
+    assert all(c.holds for c in found)
+    assert abs(found[0].measured - 2.0) < 0.02 and abs(found[1].measured - 1.0) < 0.01
+    assert ds.attrs["dp_rad_s"] == pytest.approx(0.8 * 6250.0)
+    # at a basal oscillator (CF 4x the primaries) the response is nearly linear: the scaling is ~exact
+    basal = dp_growth.compute(levels_db=np.arange(-20.0, 21.0, 2.0), at_oscillator=3)
+    s1, s2 = (c.measured for c in claims.dp_claims(basal, lo=-20.0, hi=0.0))
+    assert abs(s1 - 2.0) < 1e-4 and abs(s2 - 1.0) < 1e-4

@@ -192,3 +192,22 @@ def faithful_range(comparison_ds: xr.Dataset, tolerance_db: float = 1.0) -> dict
             row[var] = float(bad.min()) if bad.size else None
         out[float(r)] = row
     return out
+
+
+def dp_claims(dp_ds: xr.Dataset, lo: float = 0.0, hi: float = 20.0) -> list[Claim]:
+    """Physiology (Robles et al. 1997): the 2f1-f2 product grows ~2 dB/dB with f1 and ~1 dB/dB with f2 at low
+    levels, amplitude (20 log10) convention; fitted over [lo, hi] dB SPL at the probe place."""
+    from .. import theory as th
+
+    lev = dp_ds.level_db.values
+    out = []
+    for var, name, expect in (("dp_vs_f1", "f1", 2.0), ("dp_vs_f2", "f2", 1.0)):
+        s = th.fit_slope(lev, dp_ds[var].values, lo, hi, "amplitude")
+        out.append(Claim(
+            claim=f"Physiology: the 2f1-f2 distortion product grows about {expect:g} dB/dB with the {name} level "
+                  f"at low levels (Robles et al. 1997)",
+            quantity=f"fitted slope of 20 log10|2f1-f2| at oscillator {dp_ds.attrs['probe_oscillator']} over "
+                     f"{lo:g}-{hi:g} dB SPL, other primary at {dp_ds.attrs['fixed_db']:g} dB SPL, f2/f1 = "
+                     f"{dp_ds.attrs['ratio']:g} (amplitude convention)",
+            measured=s, expected=f"{expect:g} +- 0.1", holds=abs(s - expect) <= 0.1, source="dp_growth"))
+    return out

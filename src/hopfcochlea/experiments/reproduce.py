@@ -17,7 +17,7 @@ import numpy as np
 from ..io import to_netcdf
 from ..model import Cochlea
 from . import claims as cl
-from . import comparison, fig1b, fig2, fig3, fig5, fig6, reduction, schematics
+from . import comparison, dp_growth, fig1b, fig2, fig3, fig5, fig6, reduction, schematics
 from .common import PAPER_RATIOS
 
 
@@ -79,6 +79,12 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
         paths.append(to_netcdf(dr, out / "two_mode_check.nc"))
         return paths
 
+    def do_dp(res, out, save_png):
+        ds = dp_growth.compute(cochlea, probe_oscillator=probe_oscillator, method=method)
+        res["dp_growth"] = ds
+        save_png(dp_growth.plot, (ds,), out / "dp_growth.png")
+        return [to_netcdf(ds, out / "dp_growth.nc")]
+
     def do_schematics(res, out, save_png):
         save_png(schematics.fig1a, (cochlea,), out / "fig1a.png")
         save_png(schematics.fig4, (), out / "fig4.png")
@@ -96,13 +102,15 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
             found += cl.theory_claims(res["fig5"], res.get("fig3"))
         if "fig6" in res:
             found += cl.theory_shape_claims(res["fig6"])
+        if "dp_growth" in res:
+            found += cl.dp_claims(res["dp_growth"])
         records = [c.as_dict() for c in found]
         paths = [_write_text(out / "claims.json", json.dumps(records, indent=2) + "\n")]
         paths.append(_write_text(out / "report.md", report_markdown(cochlea, levels, method, res, found)))
         return paths
 
     return [Step("fig1b", do_fig1b), Step("fig3", do_fig3), Step("fig2", do_fig2), Step("theory", do_theory),
-            Step("schematics", do_schematics), Step("report", do_report)]
+            Step("dp_growth", do_dp), Step("schematics", do_schematics), Step("report", do_report)]
 
 
 def report_markdown(cochlea: Cochlea, levels: np.ndarray, method: str, res: dict, found: list) -> str:

@@ -1,0 +1,56 @@
+"""Distortion-product growth (DESIGN Sec. 6, physiology): the cubic distortion product 2 w_1 - w_2
+(component n = -1 with w_1 = w_p, w_2 = w_s) at the probe place vs the level of each primary, the other held
+fixed. Robles et al. (1997) report about 2 dB/dB with the f1 level and 1 dB/dB with the f2 level at low
+levels (amplitude convention, 20 log10), as a cubic nonlinearity gives (c_{-1} ~ f^2 conj(g))."""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+from matplotlib.figure import Figure
+
+from ..model import Cochlea
+from ..steady import steady_state
+from ..stimulus import TwoTone
+
+LEVELS = np.arange(0.0, 80.0 + 0.5, 2.0)
+
+
+def compute(cochlea: Cochlea | None = None, levels_db=LEVELS, fixed_db: float = 20.0, ratio: float = 1.2,
+            probe_oscillator: int = 5, method: str = "auto", at_oscillator: int | None = None) -> xr.Dataset:
+    """DP amplitude vs each primary's level, read at ``at_oscillator`` (default: the probe place)."""
+    cochlea = Cochlea.paper() if cochlea is None else cochlea
+    lev = np.asarray(levels_db, float)
+    j = probe_oscillator if at_oscillator is None else int(at_oscillator)
+    vary_f1 = steady_state(cochlea, TwoTone(lev, fixed_db, ratio, probe_oscillator=probe_oscillator), method=method)
+    vary_f2 = steady_state(cochlea, TwoTone(fixed_db, lev, ratio, probe_oscillator=probe_oscillator), method=method)
+    dp1 = np.abs(vary_f1.spectrum.sel(component=-1, oscillator=j)).values
+    dp2 = np.abs(vary_f2.spectrum.sel(component=-1, oscillator=j)).values
+    units = "input amplitude units (0 dB SPL = 1e-4)"
+    return xr.Dataset(
+        {"dp_vs_f1": ("level_db", dp1, {"long_name": f"|2w1-w2| at oscillator {j}, f2 at {fixed_db:g} dB SPL",
+                                        "units": units}),
+         "dp_vs_f2": ("level_db", dp2, {"long_name": f"|2w1-w2| at oscillator {j}, f1 at {fixed_db:g} dB SPL",
+                                        "units": units})},
+        coords={"level_db": ("level_db", lev, {"units": "dB SPL", "long_name": "level of the varied primary"})},
+        attrs={"ratio": ratio, "fixed_db": fixed_db, "probe_oscillator": j, "dp_rad_s":
+               float((2.0 - ratio) * vary_f1.probe_rad_s), "figure": "distortion-product growth (not in the paper)"},
+    )
+
+
+def plot(ds: xr.Dataset) -> Figure:
+    fig = Figure(figsize=(5.0, 3.8), layout="constrained")
+    ax = fig.add_subplot()
+    ax.plot(ds.level_db, 20 * np.log10(ds.dp_vs_f1), label="vary f1 (probe)")
+    ax.plot(ds.level_db, 20 * np.log10(ds.dp_vs_f2), label="vary f2 (suppressor)")
+    ref = float(ds.level_db[0])
+    for s, style in ((2.0, ":"), (1.0, "--")):
+        y0 = 20 * np.log10(float(ds.dp_vs_f1[0] if s == 2.0 else ds.dp_vs_f2[0]))
+        ax.plot(ds.level_db, y0 + s * (ds.level_db - ref), "k" + style, lw=0.8, label=f"{s:g} dB/dB")
+    ax.set_xlabel("level of the varied primary (dB SPL)")
+    ax.set_ylabel(r"$20\log_{10}|2f_1 - f_2|$ at the probe place (dB)")
+    ax.set_title(f"2f1-f2 growth, f2/f1 = {ds.attrs['ratio']:g}, other primary at {ds.attrs['fixed_db']:g} dB SPL",
+                 fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return fig
