@@ -136,7 +136,7 @@ def reproduce(
 
     from .experiments import reproduce as rep
     from .experiments.common import check_reference, parse_levels
-    from .experiments.render import render_png
+    from .experiments.render import Renderer
 
     lev = parse_levels(levels)
     check_reference(lev)
@@ -149,26 +149,25 @@ def reproduce(
     _check_writable(out)
     steps = rep.steps(cochlea, lev, method, probe_oscillator)
     failures = []
-    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-                  TimeElapsedColumn(), transient=False, redirect_stdout=False) as progress:
-        task = progress.add_task("reproducing", total=len(steps))
+    with Renderer(workers=1 if (os.cpu_count() or 1) > 1 else 0) as renderer, \
+            Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+                     TimeElapsedColumn(), transient=False, redirect_stdout=False) as progress:
+        task = progress.add_task("reproducing", total=len(steps) + 1)
         results: dict = {}
-        pngs: list[Path] = []
-
-        def save_png(plot, args, path: Path) -> None:
-            pngs.append(render_png(plot, args, path))
-
         for step in steps:
             progress.update(task, description=f"computing {step.name}")
             try:
-                written = step.run(results, out, save_png)
+                written = step.run(results, out, renderer.submit)
             except NotConvergedError as exc:
                 failures.append(f"{step.name}: {exc}")
                 written = []
-            for path in [*written, *pngs]:
+            for path in written:
                 progress.console.print(f"wrote {path}")
-            pngs.clear()
             progress.advance(task)
+        progress.update(task, description="drawing figures")
+        for path in renderer.done():
+            progress.console.print(f"wrote {path}")
+        progress.advance(task)
     if failures:
         raise CliError(f"{len(failures)} step(s) did not converge; first: {failures[0]}", EXIT_NOT_CONVERGED)
 
