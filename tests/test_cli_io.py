@@ -117,3 +117,16 @@ def test_console_script_runs():
     res = subprocess.run([exe, "steady", "--json"], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout)["method"] == "hb"
+
+
+def test_reproduce_keeps_flagged_data_and_exits_3(tmp_path, capsys):
+    """Probe and suppressor both at 150 dB SPL need more than 256 harmonics: flagged, saved, exit code 3."""
+    out = tmp_path / "figs"
+    code, _, err = run(["reproduce", "--out", str(out), "--levels", "30:150:120", "--probe-db", "150"], capsys)
+    assert code == 3
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "did not converge" in lines[0] and "fig3.nc" in lines[0]
+    ds = open_dataset(out / "fig3.nc")
+    assert not bool(ds.converged.all()) and bool(ds.converged.sel(sup_db=30.0).all())
+    assert (out / "fig1b.png").exists() and (out / "claims.json").exists()
+    assert not (out / "fig3.png").exists()

@@ -19,7 +19,7 @@ import typer
 
 from .errors import HopfCochleaError, NotConvergedError
 from .model import Cochlea
-from .steady import METHODS, steady_state
+from .steady import METHODS, require_quiescent, steady_state
 from .stimulus import TwoTone
 
 app = typer.Typer(add_completion=False, pretty_exceptions_enable=False,
@@ -124,6 +124,7 @@ def reproduce(
     out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("figures"),
     levels: Annotated[str, typer.Option("--levels", help="suppressor levels START:STOP:STEP, dB SPL")] = "30:100:1",
     method: METHOD_OPT = "auto",
+    probe_db: Annotated[float, typer.Option("--probe-db", help="probe level, dB SPL (paper: 30)")] = 30.0,
     n: N_OPT = 10,
     mu: MU_OPT = -0.05,
     cf1: CF1_OPT = 1e5,
@@ -142,12 +143,13 @@ def reproduce(
     check_reference(lev)
     method = _method(method)
     cochlea = _cochlea(n, mu, cf1, gamma, coupling)
-    if cochlea.self_oscillating:
-        steady_state(cochlea, TwoTone(30.0, 30.0, 8.0), method="hb")  # raises the one-line mu > 0 error
+    require_quiescent(cochlea)
     if probe_oscillator > cochlea.n:
         raise CliError(f"--probe-oscillator {probe_oscillator} exceeds --n {cochlea.n}")
     _check_writable(out)
-    steps = rep.steps(cochlea, lev, method, probe_oscillator)
+    if not np.isfinite(probe_db):
+        raise CliError("--probe-db must be finite")
+    steps = rep.steps(cochlea, lev, method, probe_oscillator, probe_db)
     failures = []
     with Renderer(workers=1 if (os.cpu_count() or 1) > 1 else 0) as renderer, \
             Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),

@@ -54,6 +54,11 @@ def _check(cochlea: Cochlea, method: str, rtol: float) -> None:
         raise ValueError(f"method: must be one of {', '.join(METHODS)}, got {method!r}")
     if not (np.isfinite(rtol) and 1e-13 <= rtol <= 1e-2):
         raise ValueError(f"rtol: must lie in [1e-13, 1e-2], got {rtol!r}")
+    require_quiescent(cochlea)
+
+
+def require_quiescent(cochlea: Cochlea) -> None:
+    """Raise :class:`SelfOscillationError` if any mu_j > 0 (no periodic steady state exists)."""
     if cochlea.self_oscillating:
         bad = ", ".join(str(j) for j in cochlea.oscillator[cochlea.mu > 0])
         raise SelfOscillationError(

@@ -29,6 +29,11 @@ class Claim:
         return d
 
 
+def _not_measured(claim: str, reason: Exception, source: str) -> Claim:
+    return Claim(claim=claim, quantity="not measurable on this run", measured=f"n/a: {reason}",
+                 expected="a fit over at least two levels", holds=False, source=source)
+
+
 def fit_slope(x: np.ndarray, y: np.ndarray, lo: float, hi: float) -> float:
     """Least-squares slope of y(x) over lo <= x <= hi (dB/dB)."""
     m = (x >= lo) & (x <= hi) & np.isfinite(y)
@@ -90,7 +95,12 @@ def _ordering_and_decay(a: xr.DataArray, fit_lo: float, fit_hi: float, fig: str,
             quantity=f"10 log10(A/A_30dB) at {top:g} dB SPL, r = {near:g} minus r = {far:g} (dB)",
             measured=d, expected="< 0", holds=d < 0, source=source))
     if hss and lss:
-        slopes = {r: fit_slope(lev, a.sel(sup_ratio=r).values, fit_lo, fit_hi) for r in ratios}
+        try:
+            slopes = {r: fit_slope(lev, a.sel(sup_ratio=r).values, fit_lo, fit_hi) for r in ratios}
+        except ValueError as exc:  # too few levels in the fit range: say so instead of failing the report
+            out.append(_not_measured(f"{fig}: the probe response decays much more slowly for HSS than LSS", exc,
+                                     source))
+            return out
         shallow_h, steep_h = max(slopes[r] for r in hss), min(slopes[r] for r in hss)
         shallow_l, steep_l = max(slopes[r] for r in lss), min(slopes[r] for r in lss)
         out.append(Claim(
@@ -113,7 +123,12 @@ def fig3_claims(ds: xr.Dataset, fit_lo: float = 80.0, fit_hi: float | None = Non
     lss = [r for r in ratios if r < 1]
     out = _ordering_and_decay(ds.probe_rel_db, fit_lo, fit_hi, "Fig. 3A", "fig3")
     if hss and lss:
-        bs = {r: fit_slope(lev, b.sel(sup_ratio=r).values, float(lev.min()), 60.0) for r in ratios}
+        try:
+            bs = {r: fit_slope(lev, b.sel(sup_ratio=r).values, float(lev.min()), 60.0) for r in ratios}
+        except ValueError as exc:
+            out.append(_not_measured("Fig. 3B: the suppressor response grows differently for LSS and HSS", exc,
+                                     "fig3"))
+            return out
         bh, bl = np.mean([bs[r] for r in hss]), np.mean([bs[r] for r in lss])
         out.append(Claim(
             claim="Fig. 3B: the suppressor response at the probe place grows differently for LSS and HSS "
@@ -162,7 +177,7 @@ def theory_claims(fig5_ds: xr.Dataset, fig3_ds: xr.Dataset | None = None, span_d
         hi = float(lev.max())
         lo = max(float(lev.min()), hi - span_db)
         lss = [float(r) for r in fig3_ds.sup_ratio.values if r < 1]
-        if lss:
+        if lss and np.sum((lev >= lo) & (lev <= hi)) >= 2:
             vals = [th.fit_slope(lev, fig3_ds.probe_amplitude.sel(sup_ratio=r, oscillator=int(
                 fig3_ds.attrs["probe_oscillator"])).values, lo, hi, "amplitude") for r in lss]
             out.append(Claim(
@@ -202,7 +217,11 @@ def dp_claims(dp_ds: xr.Dataset, lo: float = 0.0, hi: float = 20.0) -> list[Clai
     lev = dp_ds.level_db.values
     out = []
     for var, name, expect in (("dp_vs_f1", "f1", 2.0), ("dp_vs_f2", "f2", 1.0)):
-        s = th.fit_slope(lev, dp_ds[var].values, lo, hi, "amplitude")
+        try:
+            s = th.fit_slope(lev, dp_ds[var].values, lo, hi, "amplitude")
+        except ValueError as exc:
+            out.append(_not_measured(f"Physiology: 2f1-f2 growth with the {name} level", exc, "dp_growth"))
+            continue
         out.append(Claim(
             claim=f"Physiology: the 2f1-f2 distortion product grows about {expect:g} dB/dB with the {name} level "
                   f"at low levels (Robles et al. 1997)",

@@ -17,13 +17,17 @@ LEVELS = np.arange(0.0, 80.0 + 0.5, 2.0)
 
 
 def compute(cochlea: Cochlea | None = None, levels_db=LEVELS, fixed_db: float = 20.0, ratio: float = 1.2,
-            probe_oscillator: int = 5, method: str = "auto", at_oscillator: int | None = None) -> xr.Dataset:
+            probe_oscillator: int = 5, method: str = "auto", at_oscillator: int | None = None,
+            strict: bool = True) -> xr.Dataset:
     """DP amplitude vs each primary's level, read at ``at_oscillator`` (default: the probe place)."""
     cochlea = Cochlea.paper() if cochlea is None else cochlea
     lev = np.asarray(levels_db, float)
     j = probe_oscillator if at_oscillator is None else int(at_oscillator)
-    vary_f1 = steady_state(cochlea, TwoTone(lev, fixed_db, ratio, probe_oscillator=probe_oscillator), method=method)
-    vary_f2 = steady_state(cochlea, TwoTone(fixed_db, lev, ratio, probe_oscillator=probe_oscillator), method=method)
+    vary_f1 = steady_state(cochlea, TwoTone(lev, fixed_db, ratio, probe_oscillator=probe_oscillator),
+                           method=method, strict=strict)
+    vary_f2 = steady_state(cochlea, TwoTone(fixed_db, lev, ratio, probe_oscillator=probe_oscillator),
+                           method=method, strict=strict)
+    problems = "; ".join(p for p in (vary_f1.attrs["problems"], vary_f2.attrs["problems"]) if p != "none")
     dp1 = np.abs(vary_f1.spectrum.sel(component=-1, oscillator=j)).values
     dp2 = np.abs(vary_f2.spectrum.sel(component=-1, oscillator=j)).values
     units = "input amplitude units (0 dB SPL = 1e-4)"
@@ -34,7 +38,8 @@ def compute(cochlea: Cochlea | None = None, levels_db=LEVELS, fixed_db: float = 
                                         "units": units})},
         coords={"level_db": ("level_db", lev, {"units": "dB SPL", "long_name": "level of the varied primary"})},
         attrs={"ratio": ratio, "fixed_db": fixed_db, "probe_oscillator": j, "dp_rad_s":
-               float((2.0 - ratio) * vary_f1.probe_rad_s), "figure": "distortion-product growth (not in the paper)"},
+               float((2.0 - ratio) * vary_f1.probe_rad_s), "figure": "distortion-product growth (not in the paper)",
+               "problems": problems or "none"},
     )
 
 

@@ -16,12 +16,13 @@ RATIOS = (0.125, 8.0)
 
 
 def compute(cochlea: Cochlea | None = None, levels_db=PAPER_LEVELS, ratios=RATIOS, probe_db: float = 30.0,
-            probe_oscillator: int = 5, method: str = "auto") -> xr.Dataset:
+            probe_oscillator: int = 5, method: str = "auto",
+            strict: bool = True) -> xr.Dataset:
     cochlea = Cochlea.paper() if cochlea is None else cochlea
     levels = np.asarray(levels_db, float)
     check_reference(levels)
     ds = steady_state(cochlea, TwoTone(probe_db, levels, list(ratios), probe_oscillator=probe_oscillator),
-                      method=method)
+                      method=method, strict=strict)
     return from_steady(cochlea, ds)
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import NotConvergedError
 from ..io import to_netcdf
 from ..model import Cochlea
 from . import claims as cl
@@ -36,7 +37,13 @@ def _write_text(path: Path, text: str) -> Path:
     return path
 
 
-def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: int = 5) -> list[Step]:
+def _raise_if_flagged(ds, written: list[Path]) -> None:
+    if ds.attrs.get("problems", "none") != "none":
+        raise NotConvergedError(f"{ds.attrs['problems']} (flagged data kept in {written[0].name})")
+
+
+def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: int = 5,
+          probe_db: float = 30.0) -> list[Step]:
     """The ordered steps of the job (the CLI shows one progress tick per step)."""
 
     def do_fig1b(res, out, save_png):
@@ -47,12 +54,17 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
         return [to_netcdf(ds, out / "fig1b.nc")]
 
     def do_fig3(res, out, save_png):
-        ds = fig3.compute(cochlea, levels, PAPER_RATIOS, probe_oscillator=probe_oscillator, method=method)
+        ds = fig3.compute(cochlea, levels, PAPER_RATIOS, probe_db=probe_db, probe_oscillator=probe_oscillator,
+                          method=method, strict=False)
+        paths = [to_netcdf(ds, out / "fig3.nc")]  # kept even if flagged: nothing computed is lost
+        _raise_if_flagged(ds, paths)
         res["fig3"] = ds
         save_png(fig3.plot, (ds,), out / "fig3.png")
-        return [to_netcdf(ds, out / "fig3.nc")]
+        return paths
 
     def do_fig2(res, out, save_png):
+        if "fig3" not in res:
+            return []
         ds = fig2.from_steady(cochlea, res["fig3"])  # the same solves as Fig. 3 (r = 0.125 and 8)
         res["fig2"] = ds
         save_png(fig2.plot, (ds,), out / "fig2.png")
@@ -62,8 +74,8 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
 
     def do_theory(res, out, save_png):
         # the two-oscillator theory uses the probe place's mu (the paper: mu = -0.05 everywhere)
-        d5 = fig5.compute(mu=mu_p)
-        d6 = fig6.compute(levels, PAPER_RATIOS, mu=mu_p)
+        d5 = fig5.compute(probe_db=probe_db, mu=mu_p)
+        d6 = fig6.compute(levels, PAPER_RATIOS, probe_db=probe_db, mu=mu_p)
         res["fig5"], res["fig6"] = d5, d6
         save_png(fig5.plot, (d5,), out / "fig5.png")
         save_png(fig6.plot, (d6,), out / "fig6.png")
@@ -73,17 +85,19 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
             res["comparison"] = dc
             save_png(comparison.plot, (dc,), out / "theory_vs_chain.png")
             paths.append(to_netcdf(dc, out / "theory_vs_chain.nc"))
-        dr = reduction.compute(levels, PAPER_RATIOS, mu=mu_p, w_p=float(res["fig3"].probe_rad_s)
+        dr = reduction.compute(levels, PAPER_RATIOS, probe_db=probe_db, mu=mu_p, w_p=float(res["fig3"].probe_rad_s)
                                if "fig3" in res else 6250.0)
         res["reduction"] = dr
         paths.append(to_netcdf(dr, out / "two_mode_check.nc"))
         return paths
 
     def do_dp(res, out, save_png):
-        ds = dp_growth.compute(cochlea, probe_oscillator=probe_oscillator, method=method)
+        ds = dp_growth.compute(cochlea, probe_oscillator=probe_oscillator, method=method, strict=False)
+        paths = [to_netcdf(ds, out / "dp_growth.nc")]
+        _raise_if_flagged(ds, paths)
         res["dp_growth"] = ds
         save_png(dp_growth.plot, (ds,), out / "dp_growth.png")
-        return [to_netcdf(ds, out / "dp_growth.nc")]
+        return paths
 
     def do_schematics(res, out, save_png):
         save_png(schematics.fig1a, (cochlea,), out / "fig1a.png")
