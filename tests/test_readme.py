@@ -20,3 +20,20 @@ def test_readme_commands_are_the_two_advertised():
     text = README.read_text()
     assert "hopfcochlea reproduce --out figures" in text
     assert "pytest -n 2 tests" in text
+
+
+def test_example_runs(tmp_path):
+    import runpy
+    import sys
+
+    path = README.parent / "examples" / "custom_cochlea.py"
+    argv = sys.argv
+    sys.argv = [str(path), str(tmp_path / "ex.nc")]
+    try:
+        runpy.run_path(str(path), run_name="__main__")
+    finally:
+        sys.argv = argv
+    from hopfcochlea.io import open_dataset
+
+    ds = open_dataset(tmp_path / "ex.nc")
+    assert ds.probe_amplitude.dims == ("sup_ratio", "sup_db", "oscillator") and bool(ds.converged.all())
