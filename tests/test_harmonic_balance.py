@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 from hopfcochlea import Cochlea, NotConvergedError, Tones, TwoTone, single_tone_response, steady_state
 from hopfcochlea.solvers import harmonic_balance as hb
 
+from .invariants import power_balance
 from .test_time_domain import MODELS
 
 
@@ -82,21 +83,6 @@ def test_phase_covariance():
     assert float((np.abs(rot.spectrum - expect) / scale).max()) < 1e-10
 
 
-def _power_balance(spec: np.ndarray, forcing: np.ndarray, mu: float) -> float:
-    """mu <|u|^2> - <|u|^4> + Re <conj(u) F> (Parseval), relative to its largest term."""
-    K = (spec.size - 1) // 2
-    P = np.convolve(spec, np.conj(spec[::-1]))  # spectrum of |u|^2
-    u2 = np.sum(np.abs(spec) ** 2)
-    u4 = np.sum(np.abs(P) ** 2)
-    Fp = np.zeros_like(spec)
-    kf = (forcing.size - 1) // 2
-    for i, v in enumerate(forcing):
-        if abs(i - kf) <= K:
-            Fp[i - kf + K] = v
-    cross = np.real(np.sum(np.conj(spec) * Fp))
-    return abs(mu * u2 - u4 + cross) / max(abs(mu) * u2, u4, abs(cross))
-
-
 def test_power_balance():
     c = Cochlea(cf_rad_s=[5e4, 2e4, 9e3, 4e3], mu=[-0.05, -0.1, -0.02, -0.07], coupling=0.9)
     ds = steady_state(c, TwoTone(60.0, [40.0, 80.0, 105.0], [3.0, 0.3], probe_rad_s=9e3), method="hb")
@@ -108,7 +94,7 @@ def test_power_balance():
             F[K] = 1e-4 * 10 ** (60 / 20)
             F[K + 1] = 1e-4 * 10 ** (lev / 20)
             for j in range(c.n):
-                assert _power_balance(spec[j], F, c.mu[j]) < 1e-10
+                assert power_balance(spec[j], F, c.mu[j]) < 1e-10
                 F = c.coupling * spec[j]
 
 

@@ -8,6 +8,8 @@ from hopfcochlea.solvers import time_domain as td
 from hopfcochlea.solvers.single_tone import single_tone_cascade
 from hopfcochlea.units import db_spl_to_amplitude
 
+from .invariants import power_balance
+
 MODELS = [
     Cochlea.paper(),
     Cochlea.geometric(6, 4e4, 1.6, mu=-0.15, coupling=1.0),
@@ -131,8 +133,5 @@ def test_time_domain_invariants():
     F = np.zeros(2 * K + 1, complex)
     F[K], F[K + 1] = db_spl_to_amplitude(50.0), db_spl_to_amplitude(80.0)
     for j in range(c.n):
-        u = spec[j]
-        P = np.convolve(u, np.conj(u[::-1]))
-        u2, u4, cross = np.sum(np.abs(u) ** 2), np.sum(np.abs(P) ** 2), np.real(np.sum(np.conj(u) * F))
-        assert abs(c.mu[j] * u2 - u4 + cross) / max(abs(c.mu[j]) * u2, u4, abs(cross)) < 1e-6
-        F = c.coupling * u
+        assert power_balance(spec[j], F, c.mu[j]) < 1e-6
+        F = c.coupling * spec[j]

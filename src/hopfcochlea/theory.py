@@ -117,13 +117,20 @@ def probe_response(ratio: float, sup_db: ArrayLike, probe_db: float = 30.0, mu: 
                              "model": "two-oscillator reduction, Ouchi & Nakao Sec. IV"})
 
 
-def fit_slope(levels: np.ndarray, amplitude: np.ndarray, lo: float, hi: float, convention: str = "paper") -> float:
-    """Least-squares slope (dB/dB) of ``10 log10 A`` (paper) or ``20 log10 A`` (amplitude) over [lo, hi]."""
-    factor = {"paper": 10.0, "amplitude": 20.0}[convention]
-    m = (levels >= lo - 1e-9) & (levels <= hi + 1e-9)
+def fit_slope_db(levels: np.ndarray, values_db: np.ndarray, lo: float, hi: float) -> float:
+    """Least-squares slope (dB/dB) of ``values_db`` against the level over lo <= level <= hi."""
+    levels, values_db = np.asarray(levels, float), np.asarray(values_db, float)
+    m = (levels >= lo - 1e-9) & (levels <= hi + 1e-9) & np.isfinite(values_db)
     if m.sum() < 2:
         raise ValueError(f"slope fit: fewer than two levels in [{lo:g}, {hi:g}] dB SPL")
-    return float(np.polyfit(levels[m], factor * np.log10(amplitude[m]), 1)[0])
+    return float(np.polyfit(levels[m], values_db[m], 1)[0])
+
+
+def fit_slope(levels: np.ndarray, amplitude: np.ndarray, lo: float, hi: float, convention: str = "paper") -> float:
+    """Slope (dB/dB) of ``10 log10 A`` (paper) or ``20 log10 A`` (amplitude) over [lo, hi]."""
+    factor = {"paper": 10.0, "amplitude": 20.0}[convention]
+    with np.errstate(divide="ignore"):
+        return fit_slope_db(levels, factor * np.log10(amplitude), lo, hi)
 
 
 def asymptotic_slope(ds: xr.Dataset, var: str = "probe_approx", span_db: float = 20.0) -> dict:

@@ -11,6 +11,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import xarray as xr
 
+from .. import theory as th
+
 
 @dataclass(frozen=True)
 class Claim:
@@ -32,14 +34,6 @@ class Claim:
 def _not_measured(claim: str, reason: Exception, source: str) -> Claim:
     return Claim(claim=claim, quantity="not measurable on this run", measured=f"n/a: {reason}",
                  expected="a fit over at least two levels", holds=False, source=source)
-
-
-def fit_slope(x: np.ndarray, y: np.ndarray, lo: float, hi: float) -> float:
-    """Least-squares slope of y(x) over lo <= x <= hi (dB/dB)."""
-    m = (x >= lo) & (x <= hi) & np.isfinite(y)
-    if m.sum() < 2:
-        raise ValueError(f"slope fit: fewer than two levels in [{lo:g}, {hi:g}] dB SPL")
-    return float(np.polyfit(x[m], y[m], 1)[0])
 
 
 def fig2_claims(ds: xr.Dataset, min_suppression_db: float = 1.0) -> list[Claim]:
@@ -96,7 +90,7 @@ def _ordering_and_decay(a: xr.DataArray, fit_lo: float, fit_hi: float, fig: str,
             measured=d, expected="< 0", holds=d < 0, source=source))
     if hss and lss:
         try:
-            slopes = {r: fit_slope(lev, a.sel(sup_ratio=r).values, fit_lo, fit_hi) for r in ratios}
+            slopes = {r: th.fit_slope_db(lev, a.sel(sup_ratio=r).values, fit_lo, fit_hi) for r in ratios}
         except ValueError as exc:  # too few levels in the fit range: say so instead of failing the report
             out.append(_not_measured(f"{fig}: the probe response decays much more slowly for HSS than LSS", exc,
                                      source))
@@ -124,7 +118,7 @@ def fig3_claims(ds: xr.Dataset, fit_lo: float = 80.0, fit_hi: float | None = Non
     out = _ordering_and_decay(ds.probe_rel_db, fit_lo, fit_hi, "Fig. 3A", "fig3")
     if hss and lss:
         try:
-            bs = {r: fit_slope(lev, b.sel(sup_ratio=r).values, float(lev.min()), 60.0) for r in ratios}
+            bs = {r: th.fit_slope_db(lev, b.sel(sup_ratio=r).values, float(lev.min()), 60.0) for r in ratios}
         except ValueError as exc:
             out.append(_not_measured("Fig. 3B: the suppressor response grows differently for LSS and HSS", exc,
                                      "fig3"))
@@ -148,8 +142,6 @@ RHODE_COOPER_LSS_SLOPE = -0.9
 def theory_claims(fig5_ds: xr.Dataset, fig3_ds: xr.Dataset | None = None, span_db: float = 20.0) -> list[Claim]:
     """Claim 4: the approximations' asymptotic slopes (-1 LSS, -1/3 HSS, paper convention), fitted over the
     top ``span_db`` of the theory levels, and the Rhode & Cooper comparison with its convention stated."""
-    from .. import theory as th
-
     out = []
     slopes = {}
     for r in fig5_ds.sup_ratio.values:
@@ -212,8 +204,6 @@ def faithful_range(comparison_ds: xr.Dataset, tolerance_db: float = 1.0) -> dict
 def dp_claims(dp_ds: xr.Dataset, lo: float = 0.0, hi: float = 20.0) -> list[Claim]:
     """Physiology (Robles et al. 1997): the 2f1-f2 product grows ~2 dB/dB with f1 and ~1 dB/dB with f2 at low
     levels, amplitude (20 log10) convention; fitted over [lo, hi] dB SPL at the probe place."""
-    from .. import theory as th
-
     lev = dp_ds.level_db.values
     out = []
     for var, name, expect in (("dp_vs_f1", "f1", 2.0), ("dp_vs_f2", "f2", 1.0)):

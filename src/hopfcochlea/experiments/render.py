@@ -5,10 +5,11 @@ the caller goes on computing (drawing is a third of ``reproduce``'s wall time; t
 from __future__ import annotations
 
 import multiprocessing
-import os
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
+
+from ..io import atomic_path
 
 DPI = 110
 
@@ -16,12 +17,8 @@ DPI = 110
 def render_png(plot: Callable, args: tuple, path: Path) -> Path:
     """``plot(*args)`` -> Figure, saved atomically to ``path``."""
     fig = plot(*args)
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
+    with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=DPI, format="png")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path
 
 

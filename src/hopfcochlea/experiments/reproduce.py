@@ -7,7 +7,6 @@ in a late step never loses (or half-writes) what earlier steps produced.
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import NotConvergedError
-from ..io import to_netcdf
+from ..io import atomic_path, to_netcdf
 from ..model import Cochlea
 from . import claims as cl
 from . import comparison, dp_growth, fig1b, fig2, fig3, fig5, fig6, reduction, schematics
@@ -31,9 +30,8 @@ class Step:
 
 
 def _write_text(path: Path, text: str) -> Path:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
     return path
 
 

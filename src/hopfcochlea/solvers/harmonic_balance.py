@@ -325,10 +325,10 @@ def solve_oscillator(F, w, mu, wp, D, c_start, K_min, K_max, tol, tol_k, max_ite
 
 
 @njit(cache=True)
-def trimmed_k(c, K_min, tol_k):
-    """Smallest K' >= K_min keeping every |c_n| > 1e-3 tol_k max|c| (used only as the next start)."""
+def trimmed_k(c, K_min, floor):
+    """Smallest K' >= K_min keeping every |c_n| > floor max|c|."""
     K = (c.size - 1) // 2
-    cut = 1e-3 * tol_k * _norm_inf(c)
+    cut = floor * _norm_inf(c)
     k = K
     while k > K_min and abs(c[K - k]) <= cut and abs(c[K + k]) <= cut:
         k -= 1
@@ -363,7 +363,7 @@ def _solve_line(cf, mu, kappa, wp, D, f, g, K_min, K_max, tol, tol_k, max_iter, 
             floq[p, j] = floquet_bound(c, cf[j], mu[j]) if stability == 1 else np.nan
             if st == OK:
                 starts[j, :] = coef[p, j, :]
-                start_k[j] = trimmed_k(c, K_min, tol_k)
+                start_k[j] = trimmed_k(c, K_min, 1e-3 * tol_k)  # the next point's start
             else:
                 start_k[j] = -1
             F = kappa * c

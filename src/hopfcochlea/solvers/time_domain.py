@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .harmonic_balance import mean_field_guess
+from .harmonic_balance import mean_field_guess, trimmed_k
 
 TWO_PI = 2.0 * np.pi
 #: Rounding noise per sqrt(step) of fixed-step integration, relative to the largest component
@@ -257,21 +257,8 @@ def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, min_steps):
 
 
 @njit(cache=True)
-def _significant(c, floor):
-    """Trim a coefficient vector to the harmonics above ``floor`` times its largest modulus."""
-    K = (c.size - 1) // 2
-    cmax = 0.0
-    for v in c:
-        cmax = max(cmax, abs(v))
-    k = K
-    while k > 0 and abs(c[K - k]) <= floor * cmax and abs(c[K + k]) <= floor * cmax:
-        k -= 1
-    return c[K - k : K + k + 1].copy()
-
-
-@njit(cache=True)
-def _td_chain_point(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps, coef, conv, change,
-                    sim_t, steps):
+def _td_chain_point(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, min_steps, coef, conv, change, sim_t,
+                    steps):
     # one stimulus, oscillator by oscillator (kept out of the prange body: numba hoists allocations)
     F = np.zeros(3, dtype=np.complex128)
     F[1] = f
@@ -288,7 +275,8 @@ def _td_chain_point(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_
         change[j] = ch
         sim_t[j] = t
         steps[j] = st
-        F = kappa * _significant(c, 1e-16)
+        k = trimmed_k(c, 0, 1e-16)  # drop harmonics below rounding before building the next forcing table
+        F = kappa * c[Kc - k : Kc + k + 1]
 
 
 @njit(cache=True, parallel=True)
@@ -306,7 +294,7 @@ def td_two_tone(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_step
     sim_t = np.zeros((B, N))
     steps = np.zeros((B, N), dtype=np.int64)
     for b in prange(B):
-        _td_chain_point(cf, mu, kappa, wp[b], D[b], f[b], g[b], rtol, c_h, max_time, K_out, min_steps,
+        _td_chain_point(cf, mu, kappa, wp[b], D[b], f[b], g[b], rtol, c_h, max_time, min_steps,
                         coef[b], conv[b], change[b], sim_t[b], steps[b])
     return coef, conv, change, sim_t, steps
 
