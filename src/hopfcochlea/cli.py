@@ -149,11 +149,16 @@ def reproduce(
     _check_writable(out)
     if not np.isfinite(probe_db):
         raise CliError("--probe-db must be finite")
-    steps = rep.steps(cochlea, lev, method, probe_oscillator, probe_db)
     failures = []
     with Renderer(workers=1 if (os.cpu_count() or 1) > 1 else 0) as renderer, \
             Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                      TimeElapsedColumn(), transient=False, redirect_stdout=False) as progress:
+        solves = progress.add_task("steady states (time domain)", total=None, visible=False)
+
+        def follow(done: int, total: int) -> None:
+            progress.update(solves, completed=done, total=total, visible=done < total)
+
+        steps = rep.steps(cochlea, lev, method, probe_oscillator, probe_db, progress=follow)
         task = progress.add_task("reproducing", total=len(steps) + 1)
         results: dict = {}
         for step in steps:

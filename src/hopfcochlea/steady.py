@@ -13,7 +13,9 @@ paper Fig. 3A), n = 1 the suppressor (B_j = |c_1|, Fig. 3B), n = -1 the distorti
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 
 import numpy as np
 import xarray as xr
@@ -47,6 +49,7 @@ class _Options:
     k_min: int
     k_max: int
     verify_harmonics: bool
+    progress: Callable[[int, int], None] | None = None
 
 
 def _check(cochlea: Cochlea, method: str, rtol: float) -> None:
@@ -79,6 +82,7 @@ def steady_state(
     max_harmonics: int = HB_MAX_HARMONICS,
     min_harmonics: int = 4,
     verify_harmonics: bool = False,
+    progress: bool | Callable[[int, int], None] = False,
 ) -> xr.Dataset:
     """Steady-state response of ``cochlea`` (paper Eq. 1) to ``stimulus``.
 
@@ -98,6 +102,8 @@ def steady_state(
     verify_harmonics : solve every harmonic-balance point again with twice the harmonics and report the
         largest change of any coefficient (``doubling_change``, relative to the oscillator's largest);
         points that change by more than 1e-10 are marked not converged.
+    progress : ``True`` shows a rich progress bar over the time-domain grid; a callable ``progress(done,
+        total)`` is called instead (harmonic balance is a single fast call and reports nothing).
 
     Returns a Dataset with ``probe_amplitude`` and ``suppressor_amplitude`` (A_j, B_j), their complex values
     ``probe``/``suppressor``, the ``spectrum`` over ``component``, ``converged`` and diagnostics.
@@ -121,7 +127,17 @@ def steady_state(
     wp = stimulus.probe_frequency(cochlea)
     ratio, f, g = stimulus.grid()
     shape = stimulus.grid_shape()
-    solved = _solve_two_tone(cochlea, np.full(ratio.shape, wp), (ratio - 1.0) * wp, f, g, shape, opts)
+    if progress is True and opts.method == "time":
+        from rich.progress import Progress
+
+        with Progress(transient=True) as bar:
+            task = bar.add_task("time-domain steady states", total=ratio.size)
+            opts = replace(opts, progress=lambda done, total: bar.update(task, completed=done))
+            solved = _solve_two_tone(cochlea, np.full(ratio.shape, wp), (ratio - 1.0) * wp, f, g, shape, opts)
+    else:
+        if callable(progress):
+            opts = replace(opts, progress=progress)
+        solved = _solve_two_tone(cochlea, np.full(ratio.shape, wp), (ratio - 1.0) * wp, f, g, shape, opts)
     ds = _two_tone_dataset(cochlea, stimulus, wp, shape, solved, rtol)
     return _finish(ds, strict)
 
@@ -159,11 +175,18 @@ def _solve_two_tone(cochlea, wp, D, f, g, shape, opts: _Options) -> dict:
             out["doubling_change"] = np.abs(big - coef).max(axis=-1) / scale
             out["converged"] = out["converged"] & (out["doubling_change"] <= 1e-10)
     else:
-        coef, conv, change, sim_t, steps = td.td_two_tone(
-            cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, wp.ravel(), D.ravel(),
-            f.ravel().astype(complex), g.ravel().astype(complex),
-            opts.rtol / 2.0, td.step_size_constant(opts.rtol), opts.max_time_s, TD_HARMONICS, 16,
-        )
+        wp, D, f, g = wp.ravel(), D.ravel(), f.ravel().astype(complex), g.ravel().astype(complex)
+        parts = []
+        # chunks of a few points per core: one kernel call each, so a progress bar can follow long sweeps
+        chunk = max(1, 4 * (os.cpu_count() or 1))
+        for start in range(0, wp.size, chunk):
+            sl = slice(start, start + chunk)
+            parts.append(td.td_two_tone(cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, wp[sl], D[sl], f[sl], g[sl],
+                                        opts.rtol / 2.0, td.step_size_constant(opts.rtol), opts.max_time_s,
+                                        TD_HARMONICS, 16))
+            if opts.progress is not None:
+                opts.progress(min(start + chunk, wp.size), wp.size)
+        coef, conv, change, sim_t, steps = (np.concatenate(a) for a in zip(*parts, strict=True))
         out = {
             "spectrum": coef.reshape(L, P, *coef.shape[1:]), "converged": conv.reshape(L, P, -1),
             "change": change.reshape(L, P, -1), "simulated_time_s": sim_t.reshape(L, P, -1),

@@ -15,14 +15,14 @@ from .common import PAPER_LEVELS, PAPER_RATIOS, check_reference, paper_label, re
 
 def compute(cochlea: Cochlea | None = None, levels_db=PAPER_LEVELS, ratios=PAPER_RATIOS, probe_db: float = 30.0,
             probe_oscillator: int = 5, method: str = "auto",
-            strict: bool = True) -> xr.Dataset:
+            strict: bool = True, progress=False) -> xr.Dataset:
     """Full chain on ``ratios x levels_db``; keeps every oscillator (``probe_amplitude(sup_ratio, sup_db,
     oscillator)``), the distortion-product spectrum, and the relative responses at the probe place."""
     cochlea = Cochlea.paper() if cochlea is None else cochlea
     levels = np.asarray(levels_db, float)
     check_reference(levels)
     ds = steady_state(cochlea, TwoTone(probe_db, levels, list(ratios), probe_oscillator=probe_oscillator),
-                      method=method, strict=strict)
+                      method=method, strict=strict, progress=progress)
     j = probe_oscillator
     out = ds.copy()
     out["probe_rel_db"] = relative_to_reference(ds.probe_amplitude.sel(oscillator=j, drop=True))

@@ -41,8 +41,9 @@ def _raise_if_flagged(ds, written: list[Path]) -> None:
 
 
 def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: int = 5,
-          probe_db: float = 30.0) -> list[Step]:
-    """The ordered steps of the job (the CLI shows one progress tick per step)."""
+          probe_db: float = 30.0, progress=False) -> list[Step]:
+    """The ordered steps of the job (the CLI shows one progress tick per step; ``progress`` follows the
+    long time-domain solve of Fig. 3, see :func:`steady.steady_state`)."""
 
     def do_fig1b(res, out, save_png):
         mu = float(cochlea.mu[probe_oscillator - 1])
@@ -53,7 +54,7 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
 
     def do_fig3(res, out, save_png):
         ds = fig3.compute(cochlea, levels, PAPER_RATIOS, probe_db=probe_db, probe_oscillator=probe_oscillator,
-                          method=method, strict=False)
+                          method=method, strict=False, progress=progress)
         paths = [to_netcdf(ds, out / "fig3.nc")]  # kept even if flagged: nothing computed is lost
         _raise_if_flagged(ds, paths)
         res["fig3"] = ds
