@@ -218,43 +218,43 @@ _VAR_ATTRS = {
 def _two_tone_dataset(cochlea, stimulus: TwoTone, wp: float, shape, solved: dict, rtol: float) -> xr.Dataset:
     N = cochlea.n
     K = solved["K"]
-    grid = tuple(shape)
-    dims = (*GRID_DIMS, "oscillator")
-    data = {}
+    # axes given as arrays become dimensions; scalar axes stay scalar coordinates
+    keep = stimulus.array_dims()
+    grid = tuple(size for name, size in zip(GRID_DIMS, shape, strict=True) if name in keep)
+    dims = (*keep, "oscillator")
     spec = solved["spectrum"].reshape(*grid, N, 2 * K + 1)
-    data["spectrum"] = ((*dims, "component"), spec)
-    data["probe"] = (dims, spec[..., K])
-    data["suppressor"] = (dims, spec[..., K + 1] if K >= 1 else np.zeros(spec.shape[:-1], complex))
-    data["probe_amplitude"] = (dims, np.abs(data["probe"][1]))
-    data["suppressor_amplitude"] = (dims, np.abs(data["suppressor"][1]))
+    probe = spec[..., K]
+    sup = spec[..., K + 1]
+    data = {"spectrum": ((*dims, "component"), spec), "probe": (dims, probe), "suppressor": (dims, sup),
+            "probe_amplitude": (dims, np.abs(probe)), "suppressor_amplitude": (dims, np.abs(sup))}
     for name in ("converged", "n_harmonics", "residual", "iterations", "truncation", "floquet_max_real", "stable",
                  "doubling_change", "change", "simulated_time_s", "n_steps"):
         if name in solved:
             data[name] = (dims, np.asarray(solved[name]).reshape(*grid, N))
     axes = stimulus.axes()
     n = np.arange(-K, K + 1)
-    ratio = np.atleast_1d(axes["sup_ratio"])
+    ratio = axes["sup_ratio"]
+    rdim = ("sup_ratio",) if ratio.ndim else ()
     coords = {
-        "sup_ratio": ("sup_ratio", ratio, {"long_name": "suppressor / probe frequency ratio w_s / w_p", "units": "1"}),
-        "probe_db": ("probe_db", np.atleast_1d(axes["probe_db"]), {"long_name": "probe level", "units": "dB SPL"}),
-        "sup_db": ("sup_db", np.atleast_1d(axes["sup_db"]), {"long_name": "suppressor level", "units": "dB SPL"}),
+        "sup_ratio": (rdim, ratio, {"long_name": "suppressor / probe frequency ratio w_s / w_p", "units": "1"}),
+        "probe_db": (("probe_db",) if axes["probe_db"].ndim else (), axes["probe_db"],
+                     {"long_name": "probe level", "units": "dB SPL"}),
+        "sup_db": (("sup_db",) if axes["sup_db"].ndim else (), axes["sup_db"],
+                   {"long_name": "suppressor level", "units": "dB SPL"}),
         "oscillator": ("oscillator", cochlea.oscillator, {"long_name": "oscillator j (1 = base)", "units": "1"}),
         "cf_rad_s": ("oscillator", cochlea.cf_rad_s, {"long_name": "characteristic frequency w_j", "units": "rad/s"}),
         "component": ("component", n, {"long_name": "intermodulation index n (frequency w_p + n (w_s - w_p))",
                                        "units": "1"}),
-        "component_rad_s": (("sup_ratio", "component"), wp + np.outer((ratio - 1.0) * wp, n),
+        "component_rad_s": ((*rdim, "component"), wp + np.multiply.outer((ratio - 1.0) * wp, n),
                             {"long_name": "frequency of component n", "units": "rad/s"}),
-        "sup_rad_s": ("sup_ratio", ratio * wp, {"long_name": "suppressor frequency w_s", "units": "rad/s"}),
+        "sup_rad_s": (rdim, ratio * wp, {"long_name": "suppressor frequency w_s", "units": "rad/s"}),
         "probe_rad_s": ((), wp, {"long_name": "probe frequency w_p", "units": "rad/s"}),
     }
-    ds = xr.Dataset({k: xr.Variable(d, v) for k, (d, v) in data.items()},
-                    coords={k: xr.Variable(d, v, a) for k, (d, v, a) in coords.items()})
-    for name, (long_name, units) in _VAR_ATTRS.items():
-        if name in ds:
-            ds[name].attrs.update(long_name=long_name, units=units)
-    # axes given as scalars stay scalar coordinates
-    scalar = [d for d in GRID_DIMS if d not in stimulus.array_dims()]
-    ds = ds.isel({d: 0 for d in scalar})
+    variables = {}
+    for name, (d, v) in data.items():
+        long_name, units = _VAR_ATTRS.get(name, ("", ""))
+        variables[name] = xr.Variable(d, v, {"long_name": long_name, "units": units})
+    ds = xr.Dataset(variables, coords={k: xr.Variable(d, v, a) for k, (d, v, a) in coords.items()})
     method = "hb" if "n_harmonics" in solved else "time"
     ds.attrs.update(cochlea.attrs())
     ds.attrs.update(
