@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
 
 from ..model import Cochlea
 from ..steady import steady_state
@@ -16,7 +17,7 @@ from ..stimulus import TwoTone
 LEVELS = np.arange(0.0, 80.0 + 0.5, 2.0)
 
 
-def compute(cochlea: Cochlea | None = None, levels_db=LEVELS, fixed_db: float = 20.0, ratio: float = 1.2,
+def compute(cochlea: Cochlea | None = None, levels_db: ArrayLike = LEVELS, fixed_db: float = 20.0, ratio: float = 1.2,
             probe_oscillator: int = 5, method: str = "auto", at_oscillator: int | None = None,
             strict: bool = True) -> xr.Dataset:
     """DP amplitude vs each primary's level, read at ``at_oscillator`` (default: the probe place)."""

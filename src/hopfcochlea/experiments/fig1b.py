@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
 
 from ..exact import single_tone_response
 from ..model import Cochlea
@@ -13,7 +14,7 @@ from ..model import Cochlea
 LEVELS_DB = (0.0, 20.0, 40.0, 60.0, 80.0, 100.0)
 
 
-def compute(mu: float = -0.05, levels_db=LEVELS_DB, rel_freq=None) -> xr.Dataset:
+def compute(mu: float = -0.05, levels_db: ArrayLike = LEVELS_DB, rel_freq: ArrayLike | None = None) -> xr.Dataset:
     """Response of a single oscillator (w_c = 1, any w_c gives the same curves) on ``rel_freq`` x ``levels_db``."""
     if rel_freq is None:
         rel_freq = np.geomspace(0.25, 4.0, 1201)

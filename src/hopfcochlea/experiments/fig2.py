@@ -3,9 +3,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
 
 from ..model import Cochlea
 from ..steady import steady_state
@@ -15,18 +18,28 @@ from .common import PAPER_LEVELS, check_reference, nearest_oscillator, relative_
 RATIOS = (0.125, 8.0)
 
 
-def compute(cochlea: Cochlea | None = None, levels_db=PAPER_LEVELS, ratios=RATIOS, probe_db: float = 30.0,
-            probe_oscillator: int = 5, method: str = "auto",
-            strict: bool = True) -> xr.Dataset:
+def compute(
+    cochlea: Cochlea | None = None,
+    levels_db: ArrayLike = PAPER_LEVELS,
+    ratios: Sequence[float] = RATIOS,
+    probe_db: float = 30.0,
+    probe_oscillator: int = 5,
+    method: str = "auto",
+    strict: bool = True,
+) -> xr.Dataset:
     cochlea = Cochlea.paper() if cochlea is None else cochlea
     levels = np.asarray(levels_db, float)
     check_reference(levels)
-    ds = steady_state(cochlea, TwoTone(probe_db, levels, list(ratios), probe_oscillator=probe_oscillator),
-                      method=method, strict=strict)
+    ds = steady_state(
+        cochlea,
+        TwoTone(probe_db, levels, list(ratios), probe_oscillator=probe_oscillator),
+        method=method,
+        strict=strict,
+    )
     return from_steady(cochlea, ds)
 
 
-def from_steady(cochlea: Cochlea, ds: xr.Dataset, ratios=RATIOS) -> xr.Dataset:
+def from_steady(cochlea: Cochlea, ds: xr.Dataset, ratios: Sequence[float] = RATIOS) -> xr.Dataset:
     """Fig. 2 data from a two-tone result over (sup_ratio, sup_db, oscillator) that holds ``ratios``."""
     ds = ds.sel(sup_ratio=list(ratios))
     out = ds[["probe_amplitude", "suppressor_amplitude", "converged"]].copy()

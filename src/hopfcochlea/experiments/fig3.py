@@ -3,9 +3,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+
 import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
 
 from ..model import Cochlea
 from ..steady import steady_state
@@ -13,16 +16,28 @@ from ..stimulus import TwoTone
 from .common import PAPER_LEVELS, PAPER_RATIOS, check_reference, paper_label, relative_to_reference
 
 
-def compute(cochlea: Cochlea | None = None, levels_db=PAPER_LEVELS, ratios=PAPER_RATIOS, probe_db: float = 30.0,
-            probe_oscillator: int = 5, method: str = "auto",
-            strict: bool = True, progress=False) -> xr.Dataset:
+def compute(
+    cochlea: Cochlea | None = None,
+    levels_db: ArrayLike = PAPER_LEVELS,
+    ratios: Sequence[float] = PAPER_RATIOS,
+    probe_db: float = 30.0,
+    probe_oscillator: int = 5,
+    method: str = "auto",
+    strict: bool = True,
+    progress: bool | Callable[[int, int], None] = False,
+) -> xr.Dataset:
     """Full chain on ``ratios x levels_db``; keeps every oscillator (``probe_amplitude(sup_ratio, sup_db,
     oscillator)``), the distortion-product spectrum, and the relative responses at the probe place."""
     cochlea = Cochlea.paper() if cochlea is None else cochlea
     levels = np.asarray(levels_db, float)
     check_reference(levels)
-    ds = steady_state(cochlea, TwoTone(probe_db, levels, list(ratios), probe_oscillator=probe_oscillator),
-                      method=method, strict=strict, progress=progress)
+    ds = steady_state(
+        cochlea,
+        TwoTone(probe_db, levels, list(ratios), probe_oscillator=probe_oscillator),
+        method=method,
+        strict=strict,
+        progress=progress,
+    )
     j = probe_oscillator
     out = ds.copy()
     out["probe_rel_db"] = relative_to_reference(ds.probe_amplitude.sel(oscillator=j, drop=True))
@@ -49,4 +64,3 @@ def plot(ds: xr.Dataset) -> Figure:
         ax.legend(fontsize=7)
     fig.suptitle("paper convention: 10 log10 of amplitude ratios", fontsize=8)
     return fig
-

@@ -4,9 +4,12 @@ from the paper's approximations (Eqs. 9-10 and 16, 19-20), with the exact two-mo
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
 
 from .. import theory as th
 from ..units import db_spl_to_amplitude
@@ -15,13 +18,20 @@ LEVELS = np.arange(0.0, 160.0 + 0.5, 2.0)
 RATIOS = (0.125, 8.0)
 
 
-def compute(levels_db=LEVELS, ratios=RATIOS, probe_db: float = 30.0, mu: float = -0.05) -> xr.Dataset:
-    parts = [th.probe_response(r, levels_db, probe_db, mu)[["probe_exact", "sup_exact", "probe_approx", "sup_approx"]]
-             .expand_dims(sup_ratio=[r]) for r in ratios]
+def compute(
+    levels_db: ArrayLike = LEVELS, ratios: Sequence[float] = RATIOS, probe_db: float = 30.0, mu: float = -0.05
+) -> xr.Dataset:
+    parts = [
+        th.probe_response(r, levels_db, probe_db, mu)[
+            ["probe_exact", "sup_exact", "probe_approx", "sup_approx"]
+        ].expand_dims(sup_ratio=[r])
+        for r in ratios
+    ]
     ds = xr.concat(parts, "sup_ratio")
     ds = ds.assign_coords(sup_amplitude=("sup_db", np.asarray(db_spl_to_amplitude(ds.sup_db.values))))
-    slopes = {f"slope_{('lss' if r < 1 else 'hss')}_paper": th.asymptotic_slope(ds.sel(sup_ratio=r))["paper"]
-              for r in ratios}
+    slopes = {
+        f"slope_{('lss' if r < 1 else 'hss')}_paper": th.asymptotic_slope(ds.sel(sup_ratio=r))["paper"] for r in ratios
+    }
     ds.attrs.update(figure="Ouchi & Nakao Fig. 5", probe_db=probe_db, mu=mu, **slopes)
     return ds
 
@@ -34,7 +44,7 @@ def plot(ds: xr.Dataset) -> Figure:
         style = "--" if r > 1 else "-"
         side = "HSS" if r > 1 else "LSS"
         for ax, ap, ex in ((axes[0], "probe_approx", "probe_exact"), (axes[1], "sup_approx", "sup_exact")):
-            line, = ax.loglog(g, ds[ap].sel(sup_ratio=r), style, label=f"{side} r = {r:g}, paper approximation")
+            (line,) = ax.loglog(g, ds[ap].sel(sup_ratio=r), style, label=f"{side} r = {r:g}, paper approximation")
             ax.loglog(g, ds[ex].sel(sup_ratio=r), ":", color=line.get_color(), lw=1, label=f"{side}, exact two-mode")
     axes[0].set_ylabel(r"probe response $A_{probe}$")
     axes[1].set_ylabel(r"suppressor response $B_{probe}$")
@@ -45,6 +55,7 @@ def plot(ds: xr.Dataset) -> Figure:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=6)
     s_l, s_h = ds.attrs.get("slope_lss_paper", np.nan), ds.attrs.get("slope_hss_paper", np.nan)
-    fig.suptitle(f"Fig. 5: asymptotic slopes of 10 log10 A: LSS {s_l:.3f}, HSS {s_h:.3f} dB/dB (paper convention)",
-                 fontsize=8)
+    fig.suptitle(
+        f"Fig. 5: asymptotic slopes of 10 log10 A: LSS {s_l:.3f}, HSS {s_h:.3f} dB/dB (paper convention)", fontsize=8
+    )
     return fig

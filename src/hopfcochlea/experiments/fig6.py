@@ -3,16 +3,24 @@ and 0.25, 0.125 (LSS), from the paper's approximations; compare with the full ch
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
 
 from .. import theory as th
 from ..units import relative_db
 from .common import PAPER_LEVELS, PAPER_RATIOS, REFERENCE_DB, check_reference, paper_label
 
 
-def compute(levels_db=PAPER_LEVELS, ratios=PAPER_RATIOS, probe_db: float = 30.0, mu: float = -0.05) -> xr.Dataset:
+def compute(
+    levels_db: ArrayLike = PAPER_LEVELS,
+    ratios: Sequence[float] = PAPER_RATIOS,
+    probe_db: float = 30.0,
+    mu: float = -0.05,
+) -> xr.Dataset:
     levels = np.asarray(levels_db, float)
     check_reference(levels)
     parts = []
@@ -21,8 +29,11 @@ def compute(levels_db=PAPER_LEVELS, ratios=PAPER_RATIOS, probe_db: float = 30.0,
         out = d[["probe_exact", "probe_approx"]]
         for var in ("probe_exact", "probe_approx"):
             ref = d[var].sel(sup_db=REFERENCE_DB)
-            out[var.replace("probe", "rel")] = ("sup_db", relative_db(d[var].values, ref.values),
-                                                {"units": "dB", "convention": "paper (10 log10)"})
+            out[var.replace("probe", "rel")] = (
+                "sup_db",
+                relative_db(d[var].values, ref.values),
+                {"units": "dB", "convention": "paper (10 log10)"},
+            )
         parts.append(out.expand_dims(sup_ratio=[r]))
     ds = xr.concat(parts, "sup_ratio")
     ds.attrs.update(figure="Ouchi & Nakao Fig. 6", probe_db=probe_db, mu=mu)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
 from ..errors import NotConvergedError
 from ..io import atomic_path, to_netcdf
@@ -35,24 +36,24 @@ def _write_text(path: Path, text: str) -> Path:
     return path
 
 
-def _raise_if_flagged(ds, written: list[Path]) -> None:
+def _raise_if_flagged(ds: xr.Dataset, written: list[Path]) -> None:
     if ds.attrs.get("problems", "none") != "none":
         raise NotConvergedError(f"{ds.attrs['problems']} (flagged data kept in {written[0].name})")
 
 
 def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: int = 5,
-          probe_db: float = 30.0, progress=False) -> list[Step]:
+          probe_db: float = 30.0, progress: bool | Callable[[int, int], None] = False) -> list[Step]:
     """The ordered steps of the job (the CLI shows one progress tick per step; ``progress`` follows the
     long time-domain solve of Fig. 3, see :func:`steady.steady_state`)."""
 
-    def do_fig1b(res, out, save_png):
+    def do_fig1b(res: dict, out: Path, save_png: Callable) -> list[Path]:
         mu = float(cochlea.mu[probe_oscillator - 1])
         ds = fig1b.compute(mu=mu)
         res["fig1b"] = ds
         save_png(fig1b.plot, (ds,), out / "fig1b.png")
         return [to_netcdf(ds, out / "fig1b.nc")]
 
-    def do_fig3(res, out, save_png):
+    def do_fig3(res: dict, out: Path, save_png: Callable) -> list[Path]:
         ds = fig3.compute(cochlea, levels, PAPER_RATIOS, probe_db=probe_db, probe_oscillator=probe_oscillator,
                           method=method, strict=False, progress=progress)
         paths = [to_netcdf(ds, out / "fig3.nc")]  # kept even if flagged: nothing computed is lost
@@ -61,7 +62,7 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
         save_png(fig3.plot, (ds,), out / "fig3.png")
         return paths
 
-    def do_fig2(res, out, save_png):
+    def do_fig2(res: dict, out: Path, save_png: Callable) -> list[Path]:
         if "fig3" not in res:
             return []
         ds = fig2.from_steady(cochlea, res["fig3"])  # the same solves as Fig. 3 (r = 0.125 and 8)
@@ -71,7 +72,7 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
 
     mu_p = float(cochlea.mu[probe_oscillator - 1])
 
-    def do_theory(res, out, save_png):
+    def do_theory(res: dict, out: Path, save_png: Callable) -> list[Path]:
         # the two-oscillator theory uses the probe place's mu (the paper: mu = -0.05 everywhere)
         d5 = fig5.compute(probe_db=probe_db, mu=mu_p)
         d6 = fig6.compute(levels, PAPER_RATIOS, probe_db=probe_db, mu=mu_p)
@@ -90,7 +91,7 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
         paths.append(to_netcdf(dr, out / "two_mode_check.nc"))
         return paths
 
-    def do_dp(res, out, save_png):
+    def do_dp(res: dict, out: Path, save_png: Callable) -> list[Path]:
         ds = dp_growth.compute(cochlea, probe_oscillator=probe_oscillator, method=method, strict=False)
         paths = [to_netcdf(ds, out / "dp_growth.nc")]
         _raise_if_flagged(ds, paths)
@@ -98,14 +99,14 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
         save_png(dp_growth.plot, (ds,), out / "dp_growth.png")
         return paths
 
-    def do_schematics(res, out, save_png):
+    def do_schematics(res: dict, out: Path, save_png: Callable) -> list[Path]:
         save_png(schematics.fig1a, (cochlea,), out / "fig1a.png")
         save_png(schematics.fig4, (), out / "fig4.png")
         if "fig2" in res:
             save_png(schematics.fig7, (res["fig2"],), out / "fig7.png")
         return []
 
-    def do_report(res, out, save_png):
+    def do_report(res: dict, out: Path, save_png: Callable) -> list[Path]:
         found = []
         if "fig2" in res:
             found += cl.fig2_claims(res["fig2"])
