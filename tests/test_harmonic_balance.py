@@ -172,3 +172,15 @@ def test_verify_harmonics_reports_k_to_2k_change():
     assert float(ds.doubling_change.max()) < 1e-10
     assert bool(ds.converged.all())
     assert ds.doubling_change.dims == ("sup_ratio", "sup_db", "oscillator")
+
+
+def test_continuation_along_probe_level_when_suppressor_is_scalar():
+    """With a scalar sup_db the probe-level axis is the continuation axis: one line, serial kernel,
+    and the same numbers as independent solves."""
+    c = Cochlea.paper()
+    levels = np.array([0.0, 40.0, 80.0, 100.0, 110.0])
+    grid = steady_state(c, TwoTone(levels, 60.0, 1.2), method="hb")
+    for lev in levels:
+        one = steady_state(c, TwoTone(lev, 60.0, 1.2), method="hb")
+        got = grid.spectrum.sel(probe_db=lev, component=one.component).values
+        np.testing.assert_allclose(got, one.spectrum.values, rtol=0, atol=1e-13 * float(np.abs(one.spectrum).max()))

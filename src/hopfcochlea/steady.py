@@ -149,9 +149,12 @@ def _hb_lines(cochlea: Cochlea, wp, D, f, g, L: int, P: int, k_min: int, k_max: 
 
 
 def _solve_two_tone(cochlea, wp, D, f, g, shape, opts: _Options) -> dict:
-    """Solve on the flattened grid; ``shape`` = (lines..., points) with the level axis last."""
-    L = int(np.prod(shape[:-1]))
-    P = shape[-1]
+    """Solve on the flattened grid (C order, ``shape`` = (sup_ratio, probe_db, sup_db)). Continuation runs
+    along the fastest axis that has more than one point (sup_db, or probe_db when sup_db is a scalar);
+    the other axes are independent lines."""
+    total = int(np.prod(shape))
+    P = next((int(n) for n in reversed(shape) if n > 1), 1)
+    L = total // P
     if opts.method == "hb":
         coef, k_used, resid, iters, status, tail, floq = _hb_lines(cochlea, wp, D, f, g, L, P, opts.k_min,
                                                                    opts.k_max, STABILITY[opts.stability])
