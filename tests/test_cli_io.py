@@ -130,3 +130,26 @@ def test_reproduce_keeps_flagged_data_and_exits_3(tmp_path, capsys):
     assert not bool(ds.converged.all()) and bool(ds.converged.sel(sup_db=30.0).all())
     assert (out / "fig1b.png").exists() and (out / "claims.json").exists()
     assert not (out / "fig3.png").exists()
+
+
+@pytest.mark.parametrize("probe_oscillator", ["1", "10"])
+def test_reproduce_with_the_probe_at_either_end(tmp_path, capsys, probe_oscillator):
+    """No neighbour on one side of the probe place: the claim says 'not measurable', the run completes."""
+    out = tmp_path / "figs"
+    code, _, err = run(["reproduce", "--out", str(out), "--levels", "30:100:35", "--probe-oscillator",
+                        probe_oscillator], capsys)
+    assert code == 0, err
+    rec = json.loads((out / "claims.json").read_text())
+    assert any(str(c["measured"]).startswith("n/a") for c in rec)
+
+
+def test_internal_errors_are_one_line(monkeypatch, capsys):
+    import hopfcochlea.cli as cli
+
+    def boom(*args, **kwargs):
+        raise KeyError("simulated bug")
+
+    monkeypatch.setattr(cli, "steady_state", boom)
+    monkeypatch.delenv("HOPFCOCHLEA_DEBUG", raising=False)
+    code, _, err = run(["steady"], capsys)
+    assert code == 1 and len(err.strip().splitlines()) == 1 and "internal error" in err

@@ -25,6 +25,7 @@ from .stimulus import TwoTone
 app = typer.Typer(add_completion=False, pretty_exceptions_enable=False,
                   help="Feed-forward Hopf cochlea (Ouchi & Nakao): steady states, theory, the paper's figures.")
 
+EXIT_INTERNAL = 1
 EXIT_USAGE = 2
 EXIT_NOT_CONVERGED = 3
 
@@ -249,12 +250,17 @@ def main(argv: list[str] | None = None) -> None:
         print(f"hopfcochlea: error: {_one_line(exc)}", file=sys.stderr)
         code = EXIT_USAGE
     except Exception as exc:
-        # click's usage errors (typer vendors click, so match by interface, not by class)
-        if not (hasattr(exc, "format_message") and hasattr(exc, "exit_code")):
+        if hasattr(exc, "format_message") and hasattr(exc, "exit_code"):
+            # click's usage errors (typer vendors click, so match by interface, not by class)
+            lines = str(exc.format_message()).strip().splitlines() or [type(exc).__name__]
+            print(f"hopfcochlea: error: {lines[0]}", file=sys.stderr)
+            code = EXIT_USAGE
+        elif os.environ.get("HOPFCOCHLEA_DEBUG"):
             raise
-        lines = str(exc.format_message()).strip().splitlines() or [type(exc).__name__]
-        print(f"hopfcochlea: error: {lines[0]}", file=sys.stderr)
-        code = EXIT_USAGE
+        else:  # a bug: still one line (HOPFCOCHLEA_DEBUG=1 shows the traceback)
+            print(f"hopfcochlea: internal error: {type(exc).__name__}: {_one_line(exc)} "
+                  "(set HOPFCOCHLEA_DEBUG=1 for the traceback; please report it)", file=sys.stderr)
+            code = EXIT_INTERNAL
     sys.exit(code)
 
 

@@ -33,7 +33,7 @@ class Claim:
 
 def _not_measured(claim: str, reason: Exception, source: str) -> Claim:
     return Claim(claim=claim, quantity="not measurable on this run", measured=f"n/a: {reason}",
-                 expected="a fit over at least two levels", holds=False, source=source)
+                 expected="the data the claim needs", holds=False, source=source)
 
 
 def fig2_claims(ds: xr.Dataset, min_suppression_db: float = 1.0) -> list[Claim]:
@@ -53,7 +53,6 @@ def fig2_claims(ds: xr.Dataset, min_suppression_db: float = 1.0) -> list[Claim]:
         lss = r < 1
         place = f"behind (j > {jp})" if lss else f"in front of (j < {jp})"
         ok_all = bool(np.all(strongest > jp)) if lss else bool(np.all(strongest < jp))
-        front, behind = float(s.sel(oscillator=jp - 1, sup_db=top)), float(s.sel(oscillator=jp + 1, sup_db=top))
         rng = f"{int(strongest.min())}..{int(strongest.max())}" if strongest.size else "none"
         out.append(Claim(
             claim=f"Fig. 2{'A' if lss else 'B'} (r = {r:g}): suppression is strongest {place} the probe place",
@@ -61,9 +60,16 @@ def fig2_claims(ds: xr.Dataset, min_suppression_db: float = 1.0) -> list[Claim]:
                      f"suppression (paper convention)",
             measured=rng, expected=f"all {'>' if lss else '<'} {jp}", holds=ok_all and strongest.size > 0,
             source="fig2"))
+        near, other = ("behind", "in front") if lss else ("in front of", "behind")
+        neighbours = (f"Fig. 2{'A' if lss else 'B'} (r = {r:g}): the oscillator just {near} the probe place is "
+                      f"suppressed more than the one just {other}")
+        if not {jp - 1, jp + 1} <= set(int(j) for j in s.oscillator.values):
+            out.append(_not_measured(neighbours, ValueError(f"the probe place {jp} has no neighbour on one side"),
+                                     "fig2"))
+            continue
+        front, behind = float(s.sel(oscillator=jp - 1, sup_db=top)), float(s.sel(oscillator=jp + 1, sup_db=top))
         out.append(Claim(
-            claim=f"Fig. 2{'A' if lss else 'B'} (r = {r:g}): the oscillator just {'behind' if lss else 'in front of'}"
-                  f" the probe place is suppressed more than the one just {'in front' if lss else 'behind'}",
+            claim=neighbours,
             quantity=f"10 log10(A_j/A_j,30dB) at {top:g} dB SPL, j = {jp - 1} minus j = {jp + 1} (dB)",
             measured=front - behind, expected="> 0" if lss else "< 0",
             holds=(front - behind > 0) if lss else (front - behind < 0), source="fig2"))
