@@ -144,3 +144,20 @@ def test_progress_callback_follows_the_grid(paper):
     assert calls[-1] == (16, 16) and all(a <= b for (a, _), (b, _) in zip(calls, calls[1:], strict=False))
     ref = steady_state(paper, st, method="hb")
     assert np.max(np.abs(ds.probe_amplitude / ref.probe_amplitude - 1)).item() < 1e-6
+
+
+def test_verify_step_estimates_the_discretisation_error(paper):
+    """Halving the step: the change estimates the coarse error (4th order: ~15/16 of it) and the returned
+    finer solution is an order of magnitude better; all measured against harmonic balance."""
+    st = TwoTone(30.0, [30.0, 65.0, 100.0], [8.0, 0.125])
+    ref = steady_state(paper, st, method="hb")
+    coarse = steady_state(paper, st, method="time", rtol=1e-4)
+    fine = steady_state(paper, st, method="time", rtol=1e-4, verify_step=True)
+
+    def err(ds):
+        return max(float(np.abs(ds[v] - ref[v]).max() / np.abs(ref[v]).max()) for v in ("probe", "suppressor"))
+
+    est = float(fine.step_change.max())
+    assert err(coarse) / 3 < est < 3 * err(coarse)
+    assert err(fine) < est / 5
+    assert bool(fine.converged.all())

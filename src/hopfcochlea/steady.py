@@ -49,6 +49,7 @@ class _Options:
     k_min: int
     k_max: int
     verify_harmonics: bool
+    verify_step: bool = False
     progress: Callable[[int, int], None] | None = None
 
 
@@ -82,6 +83,7 @@ def steady_state(
     max_harmonics: int = HB_MAX_HARMONICS,
     min_harmonics: int = 4,
     verify_harmonics: bool = False,
+    verify_step: bool = False,
     progress: bool | Callable[[int, int], None] = False,
 ) -> xr.Dataset:
     """Steady-state response of ``cochlea`` (paper Eq. 1) to ``stimulus``.
@@ -102,6 +104,10 @@ def steady_state(
     verify_harmonics : solve every harmonic-balance point again with twice the harmonics and report the
         largest change of any coefficient (``doubling_change``, relative to the oscillator's largest);
         points that change by more than 1e-10 are marked not converged.
+    verify_step : time domain: carry each converged oscillator on at half the step until steady again and
+        report the relative change of the probe and suppressor components (``step_change``, an estimate of
+        their discretisation error at the original step); the finer result is returned, and points whose
+        estimate exceeds ``rtol`` are marked not converged.
     progress : ``True`` shows a rich progress bar over the time-domain grid; a callable ``progress(done,
         total)`` is called instead (harmonic balance is a single fast call and reports nothing).
 
@@ -121,7 +127,7 @@ def steady_state(
     if not isinstance(stimulus, TwoTone | Tones):
         raise TypeError(f"stimulus: need TwoTone or Tones, got {type(stimulus).__name__}")
     opts = _Options("time" if method == "time" else "hb", float(rtol), stability, float(max_time_s),
-                    int(min_harmonics), int(max_harmonics), bool(verify_harmonics))
+                    int(min_harmonics), int(max_harmonics), bool(verify_harmonics), bool(verify_step))
     if isinstance(stimulus, Tones):
         return _tones_via_two_tone(cochlea, stimulus, opts, strict)
     wp = stimulus.probe_frequency(cochlea)
@@ -186,15 +192,19 @@ def _solve_two_tone(cochlea, wp, D, f, g, shape, opts: _Options) -> dict:
             sl = slice(start, start + chunk)
             parts.append(td.td_two_tone(cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, wp[sl], D[sl], f[sl], g[sl],
                                         opts.rtol / 2.0, td.step_size_constant(opts.rtol), opts.max_time_s,
-                                        TD_HARMONICS, 16))
+                                        TD_HARMONICS, 16, opts.verify_step))
             if opts.progress is not None:
                 opts.progress(min(start + chunk, wp.size), wp.size)
-        coef, conv, change, sim_t, steps = (np.concatenate(a) for a in zip(*parts, strict=True))
+        coef, conv, change, sim_t, steps, step_change = (np.concatenate(a) for a in zip(*parts, strict=True))
         out = {
             "spectrum": coef.reshape(L, P, *coef.shape[1:]), "converged": conv.reshape(L, P, -1),
             "change": change.reshape(L, P, -1), "simulated_time_s": sim_t.reshape(L, P, -1),
             "n_steps": steps.reshape(L, P, -1), "K": TD_HARMONICS,
         }
+        if opts.verify_step:
+            out["step_change"] = step_change.reshape(L, P, -1)
+            # the estimate bounds the coarse solution; the finer one returned is ~16x better
+            out["converged"] = out["converged"] & (out["step_change"] <= opts.rtol)
     return out
 
 
@@ -213,6 +223,8 @@ _VAR_ATTRS = {
     "stable": ("all Floquet exponents have negative real part", "1"),
     "doubling_change": ("largest coefficient change from K to 2K harmonics, relative to the largest", "1"),
     "change": ("relative change between the last two demodulation windows", "1"),
+    "step_change": ("relative change of c_0, c_1 from halving the time step (discretisation error estimate)",
+                    "1"),
     "simulated_time_s": ("simulated time until steady state", "s"),
     "n_steps": ("time steps taken", "1"),
 }
@@ -231,7 +243,7 @@ def _two_tone_dataset(cochlea, stimulus: TwoTone, wp: float, shape, solved: dict
     data = {"spectrum": ((*dims, "component"), spec), "probe": (dims, probe), "suppressor": (dims, sup),
             "probe_amplitude": (dims, np.abs(probe)), "suppressor_amplitude": (dims, np.abs(sup))}
     for name in ("converged", "n_harmonics", "residual", "iterations", "truncation", "floquet_max_real", "stable",
-                 "doubling_change", "change", "simulated_time_s", "n_steps"):
+                 "doubling_change", "change", "step_change", "simulated_time_s", "n_steps"):
         if name in solved:
             data[name] = (dims, np.asarray(solved[name]).reshape(*grid, N))
     axes = stimulus.axes()
@@ -315,7 +327,7 @@ def _tones_via_two_tone(cochlea, stim: Tones, opts: _Options, strict: bool) -> x
     data = {"response": (("tone", "oscillator"), resp), "amplitude": (("tone", "oscillator"), np.abs(resp)),
             "spectrum": (("oscillator", "component"), spec)}
     for name in ("converged", "n_harmonics", "residual", "floquet_max_real", "stable", "doubling_change", "change",
-                 "n_steps"):
+                 "step_change", "n_steps"):
         if name in solved:
             data[name] = (("oscillator",), np.asarray(solved[name]).reshape(cochlea.n))
     ds = _tones_dataset(cochlea, stim, data, opts.method, opts.rtol)

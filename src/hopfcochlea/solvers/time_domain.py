@@ -204,68 +204,97 @@ def step_count(F, w, mu, wp, D, c_h, min_steps):
 
 
 @njit(cache=True)
-def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, min_steps):
-    """Periodic steady state of one oscillator driven by the periodic forcing ``F`` (coefficients).
+def _relative_change(c, c_old, noise):
+    """Largest ``(|c_n - c_old,n| - noise) / |c_n|`` over the components above 1e-9 of the largest."""
+    cmax = 0.0
+    for v in c:
+        cmax = max(cmax, abs(v))
+    Kc = (c.size - 1) // 2
+    Ko = (c_old.size - 1) // 2
+    change = 0.0
+    for i in range(c.size):
+        n = i - Kc
+        old = c_old[n + Ko] if -Ko <= n <= Ko else 0j
+        if abs(c[i]) > 1e-9 * cmax:
+            change = max(change, max(abs(c[i] - old) - noise, 0.0) / abs(c[i]))
+    return change
 
-    Returns (c over the resolved harmonics, converged, last relative change, simulated time, steps).
-    """
-    M = step_count(F, w, mu, wp, D, c_h, min_steps)
+
+@njit(cache=True)
+def _settle(u, F, w, mu, wp, D, M, rtol, t, t_end, steps):
+    """Integrate whole periods at M steps per period from state ``u`` at time ``t`` until two windows
+    agree to ``rtol`` or ``t_end``. Returns (c, converged, change, t, steps, u)."""
     T = TWO_PI / abs(D)
     h = T / M
     K_cap = min(M // 2 - 1, 256)
     tab = _forcing_table(F, D, M)
     lam = w * (mu + 1j) - 1j * wp
-    guess = mean_field_guess(F, max((F.size - 1) // 2, 1), w, mu, wp, D)
-    u = 0j
-    for v in guess:
-        u += v
     samples = np.empty(M, dtype=np.complex128)
-    t = 0.0
-    steps = 0
     c_old = np.zeros(1, dtype=np.complex128)
     have_old = False
     xmin = 0.0
     change = np.inf
-    while t < max_time:
+    while t < t_end:
         sigma = w * (abs(mu) + 0.5 * xmin)  # min |u|^2 of the last window, halved for safety
         n_per = 1 if sigma <= 0 else max(1, int(np.ceil(1.0 / (sigma * T))))
-        n_per = min(n_per, max(1, int(np.ceil((max_time - t) / T))))
+        n_per = min(n_per, max(1, int(np.ceil((t_end - t) / T))))
         u, xmin = _periods(u, lam, w, tab, M, h, n_per, samples)
         t += n_per * T
         steps += n_per * M
         c = _dft(samples, D, K_cap)
-        cmax = 0.0
-        for v in c:
-            cmax = max(cmax, abs(v))
         if have_old:
-            change = 0.0
-            # every component above 1e-9 of the largest must change by less than rtol relative, up to
-            # the rounding noise of fixed-step integration (ROUNDING_FLOOR sqrt(steps) of the largest)
-            noise = ROUNDING_FLOOR * np.sqrt(n_per * M) * cmax
-            Kc = (c.size - 1) // 2
-            Ko = (c_old.size - 1) // 2
-            for i in range(c.size):
-                n = i - Kc
-                old = c_old[n + Ko] if -Ko <= n <= Ko else 0j
-                if abs(c[i]) > 1e-9 * cmax:
-                    change = max(change, max(abs(c[i] - old) - noise, 0.0) / abs(c[i]))
+            cmax = 0.0
+            for v in c:
+                cmax = max(cmax, abs(v))
+            # rtol relative on every component above 1e-9 of the largest, up to the rounding noise of
+            # fixed-step integration (ROUNDING_FLOOR sqrt(steps) of the largest)
+            change = _relative_change(c, c_old, ROUNDING_FLOOR * np.sqrt(n_per * M) * cmax)
             if change <= rtol:
-                return c, True, change, t, steps
+                return c, True, change, t, steps, u
         c_old = c
         have_old = True
-    return c_old, False, change, t, steps
+    return c_old, False, change, t, steps, u
 
 
 @njit(cache=True)
-def _td_chain_point(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, min_steps, coef, conv, change, sim_t,
-                    steps):
+def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, min_steps, verify):
+    """Periodic steady state of one oscillator driven by the periodic forcing ``F`` (coefficients).
+
+    With ``verify`` the converged state is carried on at half the step until steady again; the relative
+    change of the probe and suppressor components (``step_change``, ~15/16 of the coarse solution's
+    discretisation error for a 4th-order scheme) is returned and the finer coefficients are kept.
+    Returns (c over the resolved harmonics, converged, last change, simulated time, steps, step_change).
+    """
+    M = step_count(F, w, mu, wp, D, c_h, min_steps)
+    guess = mean_field_guess(F, max((F.size - 1) // 2, 1), w, mu, wp, D)
+    u = 0j
+    for v in guess:
+        u += v
+    c, ok, change, t, steps, u = _settle(u, F, w, mu, wp, D, M, rtol, 0.0, max_time, 0)
+    step_change = np.nan
+    if verify and ok:
+        c2, ok, change, t, steps, u = _settle(u, F, w, mu, wp, D, 2 * M, rtol, t, t + max_time, steps)
+        # on the probe and suppressor components (n = 0, 1): higher harmonics, being faster, carry larger
+        # relative discretisation errors, and harmonic balance is the tool for them
+        step_change = 0.0
+        K2, K1 = (c2.size - 1) // 2, (c.size - 1) // 2
+        for n in range(2):
+            if n <= K1 and n <= K2 and abs(c2[K2 + n]) > 0:
+                step_change = max(step_change, abs(c2[K2 + n] - c[K1 + n]) / abs(c2[K2 + n]))
+        c = c2
+    return c, ok, change, t, steps, step_change
+
+
+@njit(cache=True)
+def _td_chain_point(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, min_steps, verify, coef, conv, change, sim_t,
+                    steps, step_change):
     # one stimulus, oscillator by oscillator (kept out of the prange body: numba hoists allocations)
     F = np.zeros(3, dtype=np.complex128)
     F[1] = f
     F[2] = g
     K_out = (coef.shape[1] - 1) // 2
     for j in range(cf.size):
-        c, ok, ch, t, st = td_oscillator(F, cf[j], mu[j], wp, D, rtol, c_h, max_time, min_steps)
+        c, ok, ch, t, st, sc = td_oscillator(F, cf[j], mu[j], wp, D, rtol, c_h, max_time, min_steps, verify)
         Kc = (c.size - 1) // 2
         for i in range(c.size):
             n = i - Kc
@@ -275,16 +304,17 @@ def _td_chain_point(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, min_steps, 
         change[j] = ch
         sim_t[j] = t
         steps[j] = st
+        step_change[j] = sc
         k = trimmed_k(c, 0, 1e-16)  # drop harmonics below rounding before building the next forcing table
         F = kappa * c[Kc - k : Kc + k + 1]
 
 
 @njit(cache=True, parallel=True)
-def td_two_tone(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps):
+def td_two_tone(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps, verify):
     """Batched two-tone steady states (arrays ``wp, D, f, g`` of shape (B,)), oscillator by oscillator.
 
     Returns coefficients (B, N, 2 K_out + 1) in the probe frame, converged (B, N), change (B, N),
-    simulated time (B, N) and steps (B, N).
+    simulated time (B, N), steps (B, N) and the half-step change (B, N; NaN unless ``verify``).
     """
     B = f.size
     N = cf.size
@@ -293,10 +323,11 @@ def td_two_tone(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_step
     change = np.zeros((B, N))
     sim_t = np.zeros((B, N))
     steps = np.zeros((B, N), dtype=np.int64)
+    step_change = np.zeros((B, N))
     for b in prange(B):
-        _td_chain_point(cf, mu, kappa, wp[b], D[b], f[b], g[b], rtol, c_h, max_time, min_steps,
-                        coef[b], conv[b], change[b], sim_t[b], steps[b])
-    return coef, conv, change, sim_t, steps
+        _td_chain_point(cf, mu, kappa, wp[b], D[b], f[b], g[b], rtol, c_h, max_time, min_steps, verify,
+                        coef[b], conv[b], change[b], sim_t[b], steps[b], step_change[b])
+    return coef, conv, change, sim_t, steps, step_change
 
 
 def step_size_constant(rtol: float) -> float:
