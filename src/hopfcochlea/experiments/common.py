@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+
 import numpy as np
 import xarray as xr
+from numpy.typing import ArrayLike
 
 from ..model import Cochlea
+from ..steady import steady_state
+from ..stimulus import TwoTone
 from ..units import relative_db
 
 #: Suppressor level of the reference response A_{j,30dB} (paper, Sec. III).
@@ -56,3 +61,15 @@ def nearest_oscillator(cochlea: Cochlea, freq_rad_s: float) -> int:
 def paper_label(ratio: float) -> str:
     side = "HSS" if ratio > 1 else "LSS"
     return f"r = {ratio:g} ({side})"
+
+
+def suppressor_sweep(cochlea: Cochlea | None, levels_db: ArrayLike, ratios: Sequence[float], probe_db: float,
+                     probe_oscillator: int, method: str, strict: bool,
+                     progress: bool | Callable[[int, int], None] = False) -> tuple[Cochlea, xr.Dataset]:
+    """The paper's experiment (Sec. III): probe at the CF of ``probe_oscillator``, suppressor levels x ratios,
+    every oscillator. Returns the cochlea used (the paper's by default) and the steady-state Dataset."""
+    cochlea = Cochlea.paper() if cochlea is None else cochlea
+    levels = np.asarray(levels_db, float)
+    check_reference(levels)
+    stim = TwoTone(probe_db, levels, list(ratios), probe_oscillator=probe_oscillator)
+    return cochlea, steady_state(cochlea, stim, method=method, strict=strict, progress=progress)

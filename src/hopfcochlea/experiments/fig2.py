@@ -11,9 +11,7 @@ from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
 from ..model import Cochlea
-from ..steady import steady_state
-from ..stimulus import TwoTone
-from .common import PAPER_LEVELS, check_reference, nearest_oscillator, relative_to_reference
+from .common import PAPER_LEVELS, nearest_oscillator, relative_to_reference, suppressor_sweep
 
 RATIOS = (0.125, 8.0)
 
@@ -27,15 +25,8 @@ def compute(
     method: str = "auto",
     strict: bool = True,
 ) -> xr.Dataset:
-    cochlea = Cochlea.paper() if cochlea is None else cochlea
-    levels = np.asarray(levels_db, float)
-    check_reference(levels)
-    ds = steady_state(
-        cochlea,
-        TwoTone(probe_db, levels, list(ratios), probe_oscillator=probe_oscillator),
-        method=method,
-        strict=strict,
-    )
+    """Solve the Fig. 2 sweep (LSS r = 0.125 and HSS r = 8) and derive the suppression maps."""
+    cochlea, ds = suppressor_sweep(cochlea, levels_db, ratios, probe_db, probe_oscillator, method, strict)
     return from_steady(cochlea, ds)
 
 

@@ -5,15 +5,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
-import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
 from ..model import Cochlea
-from ..steady import steady_state
-from ..stimulus import TwoTone
-from .common import PAPER_LEVELS, PAPER_RATIOS, check_reference, paper_label, relative_to_reference
+from .common import PAPER_LEVELS, PAPER_RATIOS, paper_label, relative_to_reference, suppressor_sweep
 
 
 def compute(
@@ -28,16 +25,7 @@ def compute(
 ) -> xr.Dataset:
     """Full chain on ``ratios x levels_db``; keeps every oscillator (``probe_amplitude(sup_ratio, sup_db,
     oscillator)``), the distortion-product spectrum, and the relative responses at the probe place."""
-    cochlea = Cochlea.paper() if cochlea is None else cochlea
-    levels = np.asarray(levels_db, float)
-    check_reference(levels)
-    ds = steady_state(
-        cochlea,
-        TwoTone(probe_db, levels, list(ratios), probe_oscillator=probe_oscillator),
-        method=method,
-        strict=strict,
-        progress=progress,
-    )
+    _, ds = suppressor_sweep(cochlea, levels_db, ratios, probe_db, probe_oscillator, method, strict, progress)
     j = probe_oscillator
     out = ds.copy()
     out["probe_rel_db"] = relative_to_reference(ds.probe_amplitude.sel(oscillator=j, drop=True))
