@@ -370,5 +370,4 @@ __all__ = [
     "chain_step",
     "demodulate",
     "blackman_harris",
-    "prange",
 ]
