@@ -106,7 +106,8 @@ def _ordering_and_decay(a: xr.DataArray, fit_lo: float, fit_hi: float, fig: str,
         out.append(Claim(
             claim=f"{fig}: the probe response decays much more slowly with suppressor level for HSS than LSS",
             quantity=f"fitted slopes of 10 log10(A/A_30dB) over {fit_lo:g}-{fit_hi:g} dB SPL (dB/dB, paper "
-                     f"convention)",
+                     f"convention; amplitude-dB (20 log10) slopes are twice these: HSS {2 * steep_h:.3f}.."
+                     f"{2 * shallow_h:.3f}, LSS {2 * steep_l:.3f}..{2 * shallow_l:.3f})",
             measured=f"HSS {steep_h:.3f}..{shallow_h:.3f}, LSS {steep_l:.3f}..{shallow_l:.3f}",
             expected="every HSS slope shallower than every LSS slope", holds=steep_h > shallow_l, source=source))
     return out
@@ -133,8 +134,9 @@ def fig3_claims(ds: xr.Dataset, fit_lo: float = 80.0, fit_hi: float | None = Non
         out.append(Claim(
             claim="Fig. 3B: the suppressor response at the probe place grows differently for LSS and HSS "
                   "(LSS passes the suppressor linearly, HSS receives it compressed by the CF_sup oscillator)",
-            quantity="mean fitted slope of 10 log10(B/B_30dB) over 30-60 dB SPL (dB/dB, paper convention; "
-                     "linear growth = 0.5, cube-root compression = 1/6)",
+            quantity=f"mean fitted slope of 10 log10(B/B_30dB) over 30-60 dB SPL (dB/dB, paper convention; "
+                     f"linear growth = 0.5, cube-root compression = 1/6; amplitude dB: LSS {2 * bl:.3f}, "
+                     f"HSS {2 * bh:.3f})",
             measured=f"LSS {bl:.3f}, HSS {bh:.3f}", expected="LSS near 0.5, HSS well below it",
             holds=bool(abs(bl - 0.5) < 0.05 and bh < 0.35), source="fig3"))
     return out
