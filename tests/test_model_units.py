@@ -81,3 +81,10 @@ def test_tones_validation():
         Tones([1e3, 1e3], level_db=[10, 10])
     t = Tones([1e3, 2e3], level_db=[20.0, 40.0], phase_rad=[0.0, 1.0])
     np.testing.assert_allclose(np.abs(t.complex_amplitudes()), [1e-3, 1e-2])
+
+
+def test_hz_constructors():
+    c = Cochlea.from_hz([1000.0, 500.0], mu=-0.1)
+    np.testing.assert_allclose(c.cf_rad_s, 2 * np.pi * np.array([1000.0, 500.0]))
+    t = Tones.from_hz([994.7184], level_db=[30.0])
+    assert t.freq_rad_s[0] == pytest.approx(6250.0, rel=1e-7)

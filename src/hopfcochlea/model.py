@@ -71,6 +71,11 @@ class Cochlea:
         return cls(cf_rad_s=cf, mu=mu, coupling=coupling)
 
     @classmethod
+    def from_hz(cls, cf_hz: ArrayLike, mu: ArrayLike = -0.05, coupling: float = 1.0) -> Cochlea:
+        """Chain from CFs given in Hz (stored in rad/s)."""
+        return cls(cf_rad_s=2.0 * np.pi * np.asarray(cf_hz, dtype=float), mu=mu, coupling=coupling)
+
+    @classmethod
     def paper(cls) -> Cochlea:
         """The paper's chain: N = 10, mu = -0.05, w_1 = 1e5 rad/s, gamma = 2, kappa = 1."""
         return cls.geometric(10, 1e5, 2.0, -0.05, 1.0)

@@ -144,6 +144,13 @@ class Tones:
             object.__setattr__(self, name, a)
         object.__setattr__(self, "level_db", None if self.level_db is None else lev)
 
+    @classmethod
+    def from_hz(cls, freq_hz: ArrayLike, level_db: ArrayLike | None = None, phase_rad: ArrayLike | None = None,
+                amplitude: ArrayLike | None = None) -> Tones:
+        """Tones with frequencies in Hz (stored in rad/s)."""
+        return cls(2.0 * np.pi * np.asarray(freq_hz, dtype=float), level_db=level_db, phase_rad=phase_rad,
+                   amplitude=amplitude)
+
     @property
     def n_tones(self) -> int:
         return int(self.freq_rad_s.size)
