@@ -161,3 +161,10 @@ def test_verify_step_estimates_the_discretisation_error(paper):
     assert err(coarse) / 3 < est < 3 * err(coarse)
     assert err(fine) < est / 5
     assert bool(fine.converged.all())
+
+
+def test_bad_solver_arguments(paper):
+    for kwargs, field in (({"max_time_s": 0.0}, "max_time_s"), ({"rtol": 0.5}, "rtol"), ({"method": "rk4"}, "method"),
+                          ({"stability": "maybe"}, "stability"), ({"max_harmonics": 2000}, "harmonics")):
+        with pytest.raises(ValueError, match=field):
+            steady_state(paper, TwoTone(30, 60, 8), **kwargs)

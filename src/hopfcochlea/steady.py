@@ -118,6 +118,8 @@ def steady_state(
     _check(cochlea, method, rtol)
     if stability not in STABILITY:
         raise ValueError(f"stability: must be one of {', '.join(STABILITY)}, got {stability!r}")
+    if not (np.isfinite(max_time_s) and max_time_s > 0):
+        raise ValueError(f"max_time_s: must be finite and positive, got {max_time_s!r}")
     if not (1 <= int(min_harmonics) <= int(max_harmonics) <= 1024):
         raise ValueError("min_harmonics/max_harmonics: need 1 <= min_harmonics <= max_harmonics <= 1024")
     if isinstance(stimulus, Tones) and stimulus.n_tones > 2:
@@ -365,7 +367,7 @@ def _tones_time(cochlea: Cochlea, stim: Tones, rtol: float, strict: bool, max_ti
     h = td.chain_step(cochlea.cf_rad_s, cochlea.mu, nu, amp, w_ref, c_h)
     gaps = np.diff(np.sort(w))
     sigma = float(np.min(cochlea.cf_rad_s * np.maximum(np.abs(cochlea.mu), 1e-3)))
-    # a window resolves tones 64 bins apart (Blackman-Harris leakage there ~1e-6) and outlasts the slowest decay
+    # a window resolves tones 64 bins apart (Blackman-Harris leakage ~DEMOD_LEAK) and outlasts the slowest decay
     window = max(64 * 2 * np.pi / gaps.min(), 4.0 / sigma)
     n_win = int(np.ceil(window / h))
     # record >= 16 samples per period of the fastest rotating-frame tone (and of its intermodulation
