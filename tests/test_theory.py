@@ -99,3 +99,13 @@ def test_claims_json_moves_with_mu(tmp_path, capsys):
     assert [c["claim"] for c in recs[0]] == [c["claim"] for c in recs[1]]
     moved = [a["claim"] for a, b in zip(*recs, strict=True) if a["measured"] != b["measured"]]
     assert len(moved) >= len(recs[0]) // 2
+
+
+def test_single_oscillator_dataset_matches_two_mode():
+    ds = th.single_oscillator([20.0, 40.0], [30.0, 70.0, 100.0], ratio=0.25)
+    assert ds.A.dims == ("probe_db", "sup_db") and ds.A.shape == (2, 3)
+    A, B, _ = th.two_mode(1e-4 * 10 ** (40 / 20), 1e-4 * 10 ** (70 / 20), 1.0, 0.25, 1.0, -0.05)
+    assert float(ds.A.sel(probe_db=40.0, sup_db=70.0)) == pytest.approx(float(A), rel=1e-15)
+    assert float(ds.B.sel(probe_db=40.0, sup_db=70.0)) == pytest.approx(float(B), rel=1e-15)
+    with pytest.raises(ValueError, match="ratio"):
+        th.single_oscillator(30.0, 30.0, ratio=-1.0)

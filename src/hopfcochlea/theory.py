@@ -53,6 +53,30 @@ def two_mode(f: ArrayLike, g: ArrayLike, w_p: float, w_s: float, w_c: float, mu:
     return A, B, n
 
 
+def single_oscillator(probe_db: ArrayLike, sup_db: ArrayLike, ratio: float, cf_over_probe: float = 1.0,
+                      mu: float = -0.05) -> xr.Dataset:
+    """Exact two-mode response of one oscillator (paper Eqs. 6-8; CF = ``cf_over_probe`` x w_p) to the
+    probe and suppressor on the grid ``probe_db x sup_db``: ``A``, ``B`` and ``n_solutions``."""
+    lp = np.atleast_1d(np.asarray(probe_db, float))
+    ls = np.atleast_1d(np.asarray(sup_db, float))
+    if not (np.all(np.isfinite(lp)) and np.all(np.isfinite(ls))):
+        raise ValueError("probe_db, sup_db: levels must be finite")
+    if not np.isfinite(ratio) or ratio <= 0 or not np.isfinite(cf_over_probe) or cf_over_probe <= 0:
+        raise ValueError("ratio, cf_over_probe: need finite positive frequency ratios")
+    f, g = np.meshgrid(db_spl_to_amplitude(lp), db_spl_to_amplitude(ls), indexing="ij")
+    A, B, n = two_mode(f, g, 1.0, ratio, cf_over_probe, mu)
+    units = "input amplitude units (0 dB SPL = 1e-4)"
+    dims = ("probe_db", "sup_db")
+    return xr.Dataset(
+        {"A": (dims, A, {"long_name": "probe response (two-mode ansatz, exact)", "units": units}),
+         "B": (dims, B, {"long_name": "suppressor response (two-mode ansatz, exact)", "units": units}),
+         "n_solutions": (dims, n, {"long_name": "real solutions of the two-mode equations"})},
+        coords={"probe_db": ("probe_db", lp, {"units": "dB SPL"}), "sup_db": ("sup_db", ls, {"units": "dB SPL"})},
+        attrs={"ratio": float(ratio), "cf_over_probe": float(cf_over_probe), "mu": float(mu),
+               "model": "one Stuart-Landau oscillator, two-mode ansatz (Ouchi & Nakao Eqs. 6-8)"},
+    )
+
+
 def _probe_cubic(f: np.ndarray, b: np.ndarray, mu: float) -> np.ndarray:
     """Positive root A of ``A (|mu| + 2 b^2 + A^2) = f`` (Eqs. 10 and 20)."""
     return np.sqrt(cubic_root(-mu + 2.0 * b * b, 0.0, f * f))
