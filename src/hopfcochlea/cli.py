@@ -76,7 +76,7 @@ def steady(
     cochlea = _cochlea(n, mu, cf1, gamma, coupling)
     stim = TwoTone(probe_db, sup_db, sup_ratio, probe_oscillator=probe_oscillator)
     ds = steady_state(cochlea, stim, method=_method(method), rtol=rtol, strict=False)
-    dp = ds.spectrum.sel(component=-1) if -1 in ds.component.values else ds.probe * 0
+    dp = ds.spectrum.sel(component=-1)  # both solvers keep K >= 1 harmonics
     record = {
         "method": ds.attrs["method"],
         "probe_db": probe_db, "sup_db": sup_db, "sup_ratio": sup_ratio,
