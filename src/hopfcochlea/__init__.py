@@ -1,28 +1,45 @@
 """hopfcochlea: the feed-forward Hopf (Stuart-Landau) cochlea of Ouchi & Nakao (arXiv:1812.08587).
 
     dz_j/dt = w_j [ (mu_j + i) z_j - |z_j|^2 z_j + F_j ],   F_1 = F_ext,  F_j = kappa z_{j-1}     (Eq. 1)
+
+The public names below are imported on first use (PEP 562), so that ``hopfcochlea --help`` and other light
+uses do not pay for numba, xarray and the solvers.
 """
 
-from .errors import HopfCochleaError, NotConvergedError, SelfOscillationError
-from .exact import single_tone_response
-from .model import Cochlea
-from .steady import steady_state
-from .stimulus import Tones, TwoTone
-from .units import amplitude_to_db_spl, db_spl_to_amplitude, hz_to_rad_s, rad_s_to_hz
+from __future__ import annotations
 
-__version__ = "0.1.0"
+import importlib
 
-__all__ = [
-    "Cochlea",
-    "TwoTone",
-    "Tones",
-    "steady_state",
-    "single_tone_response",
-    "HopfCochleaError",
-    "NotConvergedError",
-    "SelfOscillationError",
-    "db_spl_to_amplitude",
-    "amplitude_to_db_spl",
-    "hz_to_rad_s",
-    "rad_s_to_hz",
-]
+from ._version import __version__
+
+_EXPORTS = {
+    "Cochlea": "model",
+    "TwoTone": "stimulus",
+    "Tones": "stimulus",
+    "steady_state": "steady",
+    "single_tone_response": "exact",
+    "Status": "status",
+    "HopfCochleaError": "errors",
+    "InputError": "errors",
+    "NotConvergedError": "errors",
+    "SelfOscillationError": "errors",
+    "db_spl_to_amplitude": "units",
+    "amplitude_to_db_spl": "units",
+    "hz_to_rad_s": "units",
+    "rad_s_to_hz": "units",
+}
+
+__all__ = [*_EXPORTS, "__version__"]
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'hopfcochlea' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -1,8 +1,8 @@
 """Command line: ``hopfcochlea steady | reproduce | theory``.
 
-Every failure the user can cause (bad arguments, mu > 0, a non-converged solve, an unwritable folder)
-ends with one line on stderr and a non-zero exit code: 2 for bad input, 3 for a solve that did not
-converge (whatever was computed is still printed or written).
+Every failure the user can cause ends with one line on stderr and a non-zero exit code: 2 for input the
+package refuses (its :class:`InputError`, and usage errors), 3 for a solve that did not converge (whatever was
+computed is still printed or written), 1 for anything else (a bug; ``HOPFCOCHLEA_DEBUG=1`` shows the traceback).
 """
 
 from __future__ import annotations
@@ -14,15 +14,13 @@ import tempfile
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
-from .errors import HopfCochleaError, NotConvergedError
-from .model import Cochlea
-from .steady import METHODS, require_quiescent, steady_state
-from .stimulus import TwoTone
+from ._version import __version__
+from .cli_options import JSON_OPT, METHOD_OPT, Method, ModelOptions, model_options, parse_range
+from .errors import InputError, NotConvergedError
 
-app = typer.Typer(add_completion=False, pretty_exceptions_enable=False,
+app = typer.Typer(add_completion=False, pretty_exceptions_enable=False, no_args_is_help=True,
                   help="Feed-forward Hopf cochlea (Ouchi & Nakao): steady states, theory, the paper's figures.")
 
 EXIT_INTERNAL = 1
@@ -38,76 +36,128 @@ class CliError(Exception):
         self.code = code
 
 
-def _cochlea(n: int, mu: float, cf1: float, gamma: float, coupling: float) -> Cochlea:
-    return Cochlea.geometric(n, cf1, gamma, mu, coupling)
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"hopfcochlea {__version__}")
+        raise typer.Exit()
 
 
-def _method(method: str) -> str:
-    if method not in METHODS:
-        raise CliError(f"--method must be one of {', '.join(METHODS)}, got {method!r}")
-    return method
+@app.callback()
+def _root(version: Annotated[bool, typer.Option("--version", is_flag=True, callback=_version, is_eager=True,
+                                                help="print the version and exit")] = False) -> None:
+    """Feed-forward Hopf cochlea (Ouchi & Nakao): steady states, theory, the paper's figures."""
 
 
-N_OPT = Annotated[int, typer.Option("--n", help="number of oscillators N")]
-MU_OPT = Annotated[float, typer.Option("--mu", help="bifurcation parameter mu (< 0: quiescent)")]
-CF1_OPT = Annotated[float, typer.Option("--cf1", help="CF of oscillator 1, rad/s")]
-GAMMA_OPT = Annotated[float, typer.Option("--gamma", help="CF ratio of neighbours, w_j = w_1 gamma^-(j-1)")]
-COUPLING_OPT = Annotated[float, typer.Option("--coupling", help="feed-forward gain kappa")]
-PROBE_OSC_OPT = Annotated[int, typer.Option("--probe-oscillator", help="oscillator whose CF is the probe (1-based)")]
-METHOD_OPT = Annotated[str, typer.Option("--method", help="auto | hb | time")]
+def _levels(text: str, option: str):
+    lev = parse_range(text, option)
+    return float(lev[0]) if lev.size == 1 else lev
+
+
+def _fmt(x: float, spec: str) -> str:
+    return "nan" if x != x else format(x, spec)
 
 
 @app.command()
+@model_options
 def steady(
-    probe_db: Annotated[float, typer.Option("--probe-db", help="probe level, dB SPL")] = 30.0,
+    model: ModelOptions,
+    probe_db: Annotated[str, typer.Option("--probe-db", help="probe level(s), dB SPL: L or START:STOP[:STEP]")] = "30",
     sup_ratio: Annotated[float, typer.Option("--sup-ratio", help="suppressor / probe frequency ratio r")] = 8.0,
-    sup_db: Annotated[float, typer.Option("--sup-db", help="suppressor level, dB SPL")] = 60.0,
-    n: N_OPT = 10,
-    mu: MU_OPT = -0.05,
-    cf1: CF1_OPT = 1e5,
-    gamma: GAMMA_OPT = 2.0,
-    probe_oscillator: PROBE_OSC_OPT = 5,
-    coupling: COUPLING_OPT = 1.0,
-    method: METHOD_OPT = "auto",
-    rtol: Annotated[float, typer.Option("--rtol", help="relative tolerance")] = 1e-6,
-    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
+    sup_db: Annotated[str, typer.Option("--sup-db", help="suppressor level(s), dB SPL: L or START:STOP[:STEP]")] = "60",
+    method: METHOD_OPT = Method.auto,
+    rtol: Annotated[float, typer.Option("--rtol", help="relative tolerance (time domain)")] = 1e-6,
+    max_time: Annotated[float | None, typer.Option("--max-time", help="simulated-time budget per oscillator, s "
+                                                   "(time domain) [default: 30]")] = None,
+    as_json: JSON_OPT = False,
 ) -> None:
-    """Two-tone steady state of every oscillator (probe and suppressor amplitudes A_j, B_j)."""
-    cochlea = _cochlea(n, mu, cf1, gamma, coupling)
-    stim = TwoTone(probe_db, sup_db, sup_ratio, probe_oscillator=probe_oscillator)
-    ds = steady_state(cochlea, stim, method=_method(method), rtol=rtol, strict=False)
-    dp = ds.spectrum.sel(component=-1)  # both solvers keep K >= 1 harmonics
+    """Two-tone steady state: probe and suppressor amplitudes A_j, B_j, suppression re the probe alone."""
+    import numpy as np
+
+    from .steady import steady_state
+    from .stimulus import TwoTone
+
+    cochlea = model.cochlea()
+    stim = TwoTone(_levels(probe_db, "--probe-db"), _levels(sup_db, "--sup-db"), sup_ratio,
+                   probe_oscillator=model.probe_oscillator)
+    if max_time is not None and method.value != "time":
+        raise InputError("--max-time: applies to --method time only")
+    ds = steady_state(cochlea, stim, method=method.value, rtol=rtol, strict=False, max_time_s=max_time)
+    ok = ds.status.values == 0
+    nan = np.where(ok, 1.0, np.nan)  # a failed point is shown as NaN, never as a number
+
+    def values(name):
+        return (ds[name].values * nan).tolist()
+
+    from .status import Status
+
     record = {
-        "method": ds.attrs["method"],
-        "probe_db": probe_db, "sup_db": sup_db, "sup_ratio": sup_ratio,
-        "probe_rad_s": float(ds.probe_rad_s), "sup_rad_s": float(ds.sup_rad_s),
-        "oscillator": ds.oscillator.values.tolist(),
-        "cf_rad_s": ds.cf_rad_s.values.tolist(),
-        "probe_amplitude": ds.probe_amplitude.values.tolist(),
-        "suppressor_amplitude": ds.suppressor_amplitude.values.tolist(),
-        "dp_2fp_minus_fs_amplitude": np.abs(dp.values).tolist(),
-        "converged": ds.converged.values.astype(bool).tolist(),
-        "tolerance_reached": ds.attrs["tolerance_reached"],
+        "hopfcochlea_version": __version__, "method": ds.attrs["method"], "model": model.record(),
+        "probe_db": stim.probe_db.tolist(), "sup_db": stim.sup_db.tolist(), "sup_ratio": sup_ratio,
+        "dims": list(ds.probe_amplitude.dims),
+        "probe_rad_s": float(ds.probe_rad_s), "probe_hz": float(ds.probe_hz),
+        "sup_rad_s": float(ds.sup_rad_s), "sup_hz": float(ds.sup_hz),
+        "oscillator": ds.oscillator.values.tolist(), "cf_rad_s": ds.cf_rad_s.values.tolist(),
+        "cf_hz": ds.cf_hz.values.tolist(),
+        "probe_amplitude": values("probe_amplitude"), "suppressor_amplitude": values("suppressor_amplitude"),
+        "dp_2fp_minus_fs_amplitude": (np.abs(ds.spectrum.sel(component=-1).values) * nan).tolist(),
+        "probe_alone": ds.probe_alone.values.tolist(), "suppression_db": values("suppression_db"),
+        "status": [[Status(int(s)).name.lower() for s in row] for row in ds.status.values.reshape(-1, cochlea.n)],
+        "converged": ds.converged.values.tolist(), "stable": ds.stable.values.tolist(),
+        "problems": ds.attrs["problems"],
+        "units": {"probe_db": "dB SPL", "sup_db": "dB SPL", "probe_rad_s": "rad/s", "probe_hz": "Hz",
+                  "sup_rad_s": "rad/s", "sup_hz": "Hz", "cf_rad_s": "rad/s", "cf_hz": "Hz",
+                  "probe_amplitude": ds.probe_amplitude.attrs["units"],
+                  "suppressor_amplitude": ds.suppressor_amplitude.attrs["units"],
+                  "dp_2fp_minus_fs_amplitude": ds.probe_amplitude.attrs["units"],
+                  "probe_alone": ds.probe_alone.attrs["units"],
+                  "suppression_db": "dB (20 log10 A / A_alone, amplitude convention)"},
     }
-    if "stable" in ds:
-        record["stable"] = ds.stable.values.astype(bool).tolist()
     if as_json:
         typer.echo(json.dumps(record))
     else:
-        from rich.console import Console
-        from rich.table import Table
+        _steady_table(ds, model.probe_oscillator, sup_ratio, nan)
+    if not ok.all():
+        raise CliError(ds.attrs["problems"] + ("; try --method hb" if ds.attrs["method"] == "time" else ""),
+                       EXIT_NOT_CONVERGED)
 
-        table = Table(title=f"{ds.attrs['method']}: probe {probe_db:g} dB SPL at {float(ds.probe_rad_s):g} rad/s, "
-                            f"suppressor {sup_db:g} dB SPL, r = {sup_ratio:g}")
-        for col in ("j", "CF (rad/s)", "A_j (probe)", "B_j (suppressor)", "DP 2wp-ws", "ok"):
-            table.add_column(col, justify="right")
-        for i, j in enumerate(record["oscillator"]):
-            table.add_row(str(j), f"{record['cf_rad_s'][i]:.6g}", f"{record['probe_amplitude'][i]:.7e}",
-                          f"{record['suppressor_amplitude'][i]:.7e}", f"{record['dp_2fp_minus_fs_amplitude'][i]:.3e}",
-                          "yes" if record["converged"][i] else "NO")
-        Console().print(table)
-    if not all(record["converged"]):
-        raise CliError(ds.attrs["problems"], EXIT_NOT_CONVERGED)
+
+def _steady_table(ds, j: int, sup_ratio: float, nan) -> None:
+    import numpy as np
+    from rich.console import Console
+    from rich.table import Table
+
+    from .status import Status
+
+    dp = np.abs(ds.spectrum.sel(component=-1)) * nan
+    sweep = [d for d in ds.probe_amplitude.dims if d != "oscillator"]
+    title = (f"{ds.attrs['method']}: probe at {float(ds.probe_hz):.6g} Hz ({float(ds.probe_rad_s):.6g} rad/s), "
+             f"suppressor at r = {sup_ratio!r} ({float(ds.sup_hz):.6g} Hz)")
+    if sweep:  # one row per grid point, at the probe place
+        sel = {"oscillator": j}
+        cols = [*sweep, f"A_{j} (probe)", f"B_{j} (suppressor)", "suppression dB", "DP 2fp-fs", "status"]
+        flat = {d: np.broadcast_to(ds[d].values[(...,) + (None,) * (len(sweep) - 1 - i)],
+                                   ds.probe_amplitude.isel(oscillator=0).shape).ravel() for i, d in enumerate(sweep)}
+        rows = [[f"{flat[d][k]:g}" for d in sweep] for k in range(next(iter(flat.values())).size)]
+        title += f", oscillator {j}"
+    else:
+        sel = {}
+        cols = ["j", "CF (Hz)", "CF (rad/s)", "A_j (probe)", "B_j (suppressor)", "suppression dB", "DP 2fp-fs",
+                "status"]
+        rows = [[str(o), f"{h:.6g}", f"{w:.6g}"] for o, h, w in
+                zip(ds.oscillator.values, ds.cf_hz.values, ds.cf_rad_s.values, strict=True)]
+        title += (f"; probe {float(ds.probe_db):g} dB SPL, suppressor {float(ds.sup_db):g} dB SPL")
+    a = (ds.probe_amplitude * nan).sel(sel).values.ravel()
+    b = (ds.suppressor_amplitude * nan).sel(sel).values.ravel()
+    s = (ds.suppression_db * nan).sel(sel).values.ravel()
+    d = dp.sel(sel).values.ravel()
+    st = ds.status.sel(sel).values.ravel()
+    table = Table(title=title)
+    for col in cols:
+        table.add_column(col, justify="right")
+    for k, row in enumerate(rows):
+        table.add_row(*row, _fmt(a[k], ".7e"), _fmt(b[k], ".7e"), _fmt(s[k], ".3f"), _fmt(d[k], ".3e"),
+                      Status(int(st[k])).name.lower())
+    Console().print(table)
 
 
 def _check_writable(out: Path) -> None:
@@ -117,49 +167,45 @@ def _check_writable(out: Path) -> None:
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
-        raise CliError(f"cannot write to output folder {str(out)!r}: {exc.strerror or exc}") from None
+        raise InputError(f"--out: cannot write to folder {str(out)!r}: {exc.strerror or exc}") from None
 
 
 @app.command()
+@model_options
 def reproduce(
+    model: ModelOptions,
     out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("figures"),
-    levels: Annotated[str, typer.Option("--levels", help="suppressor levels START:STOP:STEP, dB SPL")] = "30:100:1",
-    method: METHOD_OPT = "auto",
+    levels: Annotated[str, typer.Option("--levels", help="suppressor levels START:STOP[:STEP], dB SPL")] = "30:100:1",
+    method: METHOD_OPT = Method.auto,
     probe_db: Annotated[float, typer.Option("--probe-db", help="probe level, dB SPL (paper: 30)")] = 30.0,
-    n: N_OPT = 10,
-    mu: MU_OPT = -0.05,
-    cf1: CF1_OPT = 1e5,
-    gamma: GAMMA_OPT = 2.0,
-    probe_oscillator: PROBE_OSC_OPT = 5,
-    coupling: COUPLING_OPT = 1.0,
 ) -> None:
     """Recompute the paper's figures and claims; write PNG + netCDF files, report.md and claims.json."""
+    import numpy as np
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .experiments import reproduce as rep
-    from .experiments.common import check_reference, parse_levels
     from .experiments.render import Renderer
+    from .steady import require_quiescent
 
-    lev = parse_levels(levels)
-    check_reference(lev)
-    method = _method(method)
-    cochlea = _cochlea(n, mu, cf1, gamma, coupling)
+    lev = np.atleast_1d(parse_range(levels, "--levels"))
+    if lev.size < 2:
+        raise InputError("--levels: need at least two suppressor levels")
+    cochlea = model.cochlea()
     require_quiescent(cochlea)
-    if probe_oscillator > cochlea.n:
-        raise CliError(f"--probe-oscillator {probe_oscillator} exceeds --n {cochlea.n}")
-    _check_writable(out)
     if not np.isfinite(probe_db):
-        raise CliError("--probe-db must be finite")
+        raise InputError("--probe-db: must be finite")
+    _check_writable(out)
     failures = []
     with Renderer(workers=1 if (os.cpu_count() or 1) > 1 else 0) as renderer, \
             Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                      TimeElapsedColumn(), transient=False, redirect_stdout=False) as progress:
-        solves = progress.add_task("steady states (time domain)", total=None, visible=False)
+        solves = progress.add_task("steady states", total=None, visible=False)
 
         def follow(done: int, total: int) -> None:
             progress.update(solves, completed=done, total=total, visible=done < total)
 
-        steps = rep.steps(cochlea, lev, method, probe_oscillator, probe_db, progress=follow)
+        steps = rep.steps(cochlea, lev, method.value, model.probe_oscillator, probe_db,
+                          progress=follow if method.value == "time" else False)
         task = progress.add_task("reproducing", total=len(steps) + 1)
         results: dict = {}
         for step in steps:
@@ -182,29 +228,38 @@ def reproduce(
 
 @app.command()
 def theory(
-    ratio: Annotated[float, typer.Option("--ratio", help="suppressor / probe frequency ratio r")] = 0.125,
-    sup_db: Annotated[str, typer.Option("--sup-db", help="suppressor levels START:STOP:STEP, dB SPL")] = "30:140:5",
+    sup_ratio: Annotated[float, typer.Option("--sup-ratio", "--ratio",
+                                             help="suppressor / probe frequency ratio r")] = 0.125,
+    sup_db: Annotated[str, typer.Option("--sup-db", help="suppressor levels START:STOP[:STEP], dB SPL")] = "30:140:5",
     probe_db: Annotated[float, typer.Option("--probe-db", help="probe level, dB SPL")] = 30.0,
-    mu: MU_OPT = -0.05,
-    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
+    mu: Annotated[float, typer.Option("--mu", help="bifurcation parameter mu (<= 0)")] = -0.05,
+    as_json: JSON_OPT = False,
 ) -> None:
-    """Two-oscillator theory (paper Eqs. 7-20): probe response at the probe place, exact and approximate."""
-    from . import theory as th
-    from .experiments.common import parse_levels
+    """Two-oscillator theory (paper Sec. IV): probe response at the probe place, exact two-mode and approximate."""
+    import numpy as np
 
-    lev = parse_levels(sup_db)
-    ds = th.probe_response(ratio, lev, probe_db=probe_db, mu=mu)
-    slope = th.asymptotic_slope(ds)
+    from . import theory as th
+
+    lev = np.atleast_1d(parse_range(sup_db, "--sup-db"))
+    if lev.size < 2:
+        raise InputError("--sup-db: need at least two levels to fit a slope")
+    ds = th.probe_response(probe_db, lev, sup_ratio, mu=mu)
+    approx = th.asymptotic_slope(ds, "probe_approx")
+    exact = th.asymptotic_slope(ds, "probe_exact")
     record = {
-        "ratio": ratio, "side": ds.attrs["side"], "probe_db": probe_db, "mu": mu,
-        "sup_db": lev.tolist(),
+        "hopfcochlea_version": __version__, "sup_ratio": sup_ratio, "side": ds.attrs["side"], "probe_db": probe_db,
+        "mu": mu, "sup_db": lev.tolist(),
         "probe_amplitude_exact": ds.probe_exact.values.tolist(),
         "probe_amplitude_approx": ds.probe_approx.values.tolist(),
-        "asymptotic_slope": slope["paper"],
-        "asymptotic_slope_exact": th.asymptotic_slope(ds, "probe_exact")["paper"],
-        "asymptotic_slope_amplitude_db": slope["amplitude"],
-        "slope_fit_range_db": slope["range"],
+        "asymptotic_slope_approx": approx["paper"], "asymptotic_slope_exact": exact["paper"],
+        "asymptotic_slope_approx_amplitude_db": approx["amplitude"],
+        "asymptotic_slope_exact_amplitude_db": exact["amplitude"],
+        "slope_fit_range_db": approx["range"], "slope_fit_points": approx["n_points"],
         "approximation": ds.attrs["approximation"],
+        "units": {"sup_db": "dB SPL", "probe_db": "dB SPL", "probe_amplitude_exact": ds.probe_exact.attrs["units"],
+                  "probe_amplitude_approx": ds.probe_approx.attrs["units"],
+                  "asymptotic_slope_approx": "dB/dB (paper convention, 10 log10 A)",
+                  "asymptotic_slope_approx_amplitude_db": "dB/dB (amplitude convention, 20 log10 A)"},
     }
     if as_json:
         typer.echo(json.dumps(record))
@@ -212,17 +267,21 @@ def theory(
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"two-oscillator theory, r = {ratio:g} ({ds.attrs['side']}), probe {probe_db:g} dB SPL, "
+    table = Table(title=f"two-oscillator theory, r = {sup_ratio!r} ({ds.attrs['side']}), probe {probe_db:g} dB SPL, "
                         f"mu = {mu:g}")
-    for col in ("sup dB SPL", "A exact (Eqs. 7-8 / 12-15)", f"A approx ({ds.attrs['approximation']})"):
+    for col in ("sup dB SPL", "A exact (two-mode)", f"A approx ({ds.attrs['approximation']})"):
         table.add_column(col, justify="right")
     for i, L in enumerate(record["sup_db"]):
         table.add_row(f"{L:g}", f"{record['probe_amplitude_exact'][i]:.6e}",
                       f"{record['probe_amplitude_approx'][i]:.6e}")
     console = Console()
     console.print(table)
-    console.print(f"asymptotic slope of 10 log10 A over {slope['range'][0]:g}-{slope['range'][1]:g} dB SPL: "
-                  f"{slope['paper']:.4f} dB/dB (paper convention), {slope['amplitude']:.4f} dB/dB (20 log10)")
+    lo, hi = approx["range"]
+    console.print(f"asymptotic slope of A over {lo:g}-{hi:g} dB SPL ({approx['n_points']} levels), dB/dB:\n"
+                  f"  exact two-mode      {exact['paper']:.4f} (paper convention, 10 log10)   "
+                  f"{exact['amplitude']:.4f} (20 log10)\n"
+                  f"  paper approximation {approx['paper']:.4f} (paper convention, 10 log10)   "
+                  f"{approx['amplitude']:.4f} (20 log10)")
 
 
 def _one_line(exc: BaseException) -> str:
@@ -232,12 +291,14 @@ def _one_line(exc: BaseException) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point: run the app, turn every expected failure into one stderr line and an exit code."""
+    import click
+
     code = 0
     try:
         app(args=argv, prog_name="hopfcochlea", standalone_mode=False)
     except typer.Exit as exc:
         code = exc.exit_code
-    except typer.Abort:
+    except (typer.Abort, KeyboardInterrupt):
         print("hopfcochlea: aborted", file=sys.stderr)
         code = 130
     except CliError as exc:
@@ -246,21 +307,19 @@ def main(argv: list[str] | None = None) -> None:
     except NotConvergedError as exc:
         print(f"hopfcochlea: error: {_one_line(exc)}", file=sys.stderr)
         code = EXIT_NOT_CONVERGED
-    except (HopfCochleaError, ValueError, OSError) as exc:
+    except InputError as exc:
         print(f"hopfcochlea: error: {_one_line(exc)}", file=sys.stderr)
         code = EXIT_USAGE
+    except click.ClickException as exc:  # usage errors: unknown option, bad type, bad choice
+        lines = str(exc.format_message()).strip().splitlines() or [type(exc).__name__]
+        print(f"hopfcochlea: error: {lines[0]}", file=sys.stderr)
+        code = EXIT_USAGE
     except Exception as exc:
-        if hasattr(exc, "format_message") and hasattr(exc, "exit_code"):
-            # click's usage errors (typer vendors click, so match by interface, not by class)
-            lines = str(exc.format_message()).strip().splitlines() or [type(exc).__name__]
-            print(f"hopfcochlea: error: {lines[0]}", file=sys.stderr)
-            code = EXIT_USAGE
-        elif os.environ.get("HOPFCOCHLEA_DEBUG"):
+        if os.environ.get("HOPFCOCHLEA_DEBUG"):
             raise
-        else:  # a bug: still one line (HOPFCOCHLEA_DEBUG=1 shows the traceback)
-            print(f"hopfcochlea: internal error: {type(exc).__name__}: {_one_line(exc)} "
-                  "(set HOPFCOCHLEA_DEBUG=1 for the traceback; please report it)", file=sys.stderr)
-            code = EXIT_INTERNAL
+        print(f"hopfcochlea: internal error: {type(exc).__name__}: {_one_line(exc)} "
+              "(set HOPFCOCHLEA_DEBUG=1 for the traceback; please report it)", file=sys.stderr)
+        code = EXIT_INTERNAL
     sys.exit(code)
 
 

@@ -1,4 +1,8 @@
-"""Exceptions raised by hopfcochlea. Each carries a one-line, user-facing message."""
+"""Exceptions raised by hopfcochlea. Each carries a one-line, user-facing message.
+
+``InputError`` (a ``ValueError``) is the package's own validation error: the command line maps it, and only
+it, to exit code 2. Anything else that escapes is a bug (exit 1).
+"""
 
 from __future__ import annotations
 
@@ -9,14 +13,19 @@ class HopfCochleaError(Exception):
     """Base class of every error the package raises on purpose."""
 
 
-class SelfOscillationError(HopfCochleaError, ValueError):
+class InputError(HopfCochleaError, ValueError):
+    """An argument, option or file the package cannot accept; the message names it."""
+
+
+class SelfOscillationError(InputError):
     """mu > 0: the oscillators oscillate spontaneously, so no periodic steady state exists."""
 
 
 class NotConvergedError(HopfCochleaError, RuntimeError):
     """A solver did not reach the requested tolerance.
 
-    ``dataset`` holds everything that was computed (flags included), so nothing is lost.
+    ``dataset`` holds everything that was computed (its ``status`` variable says why, point by point),
+    so nothing is lost.
     """
 
     def __init__(self, message: str, dataset: Any = None) -> None:

@@ -1,4 +1,4 @@
-"""Exact single-tone response of the chain (DESIGN Sec. 2; paper Fig. 1B, after Eguiluz et al. 2000).
+"""Exact single-tone response of the chain (docs/numerics.md Sec. 2.4; paper Fig. 1B, after Eguiluz et al. 2000).
 
 For ``F_ext = a e^{i w t}``: ``z_j = u_j e^{i w t}`` with ``x_j = |u_j|^2`` the unique root of
 
@@ -13,11 +13,10 @@ import numpy as np
 import xarray as xr
 from numpy.typing import ArrayLike
 
-from .errors import SelfOscillationError
+from .errors import InputError, SelfOscillationError
 from .model import Cochlea
 from .solvers.single_tone import single_tone_cascade
-from .steady import AMPLITUDE_UNITS
-from .units import db_spl_to_amplitude
+from .units import AMPLITUDE_UNITS, db_spl_to_amplitude
 
 
 def single_tone_response(cochlea: Cochlea, freq_rad_s: ArrayLike, level_db: ArrayLike) -> xr.Dataset:
@@ -31,9 +30,9 @@ def single_tone_response(cochlea: Cochlea, freq_rad_s: ArrayLike, level_db: Arra
     w = np.asarray(freq_rad_s, dtype=float)
     lev = np.asarray(level_db, dtype=float)
     if not (np.all(np.isfinite(w)) and np.all(w > 0)):
-        raise ValueError("freq_rad_s: every frequency must be finite and positive")
+        raise InputError("freq_rad_s: every frequency must be finite and positive")
     if not np.all(np.isfinite(lev)):
-        raise ValueError("level_db: every level must be finite")
+        raise InputError("level_db: every level must be finite")
     W, LV = np.meshgrid(np.atleast_1d(w), np.atleast_1d(lev))
     u = single_tone_cascade(cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, W, db_spl_to_amplitude(LV))
     ds = xr.Dataset(
@@ -46,7 +45,7 @@ def single_tone_response(cochlea: Cochlea, freq_rad_s: ArrayLike, level_db: Arra
                 "oscillator": cochlea.oscillator,
                 "cf_rad_s": ("oscillator", cochlea.cf_rad_s, {"units": "rad/s"}),
                 "input_amplitude": ("level_db", np.atleast_1d(db_spl_to_amplitude(lev)), {"units": AMPLITUDE_UNITS})},
-        attrs={**cochlea.attrs(), "method": "exact single-tone cascade (DESIGN Sec. 2)"},
+        attrs={**cochlea.attrs(), "method": "exact single-tone cascade (docs/numerics.md Sec. 2.4)"},
     )
     if lev.ndim == 0:
         ds = ds.isel(level_db=0)

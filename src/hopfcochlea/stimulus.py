@@ -11,21 +11,26 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .errors import InputError
 from .model import Cochlea
-from .units import db_spl_to_amplitude
+from .units import db_spl_to_amplitude, hz_to_rad_s
 
 #: Order of the grid dimensions of a two-tone result (the level axis last: continuation runs along it).
 GRID_DIMS = ("sup_ratio", "probe_db", "sup_db")
 
 
-def _as_axis(name: str, value: ArrayLike) -> np.ndarray:
-    a = np.asarray(value, dtype=float)
+def _as_axis(name: str, value: ArrayLike, allow_silence: bool = False) -> np.ndarray:
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: need numbers, got {value!r}") from None
     if a.ndim > 1:
-        raise ValueError(f"{name}: need a scalar or a 1-D array, got shape {a.shape}")
+        raise InputError(f"{name}: need a scalar or a 1-D array, got shape {a.shape}")
     if a.size == 0:
-        raise ValueError(f"{name}: empty array")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name}: every value must be finite")
+        raise InputError(f"{name}: empty array")
+    ok = np.isfinite(a) | (allow_silence & (a == -np.inf))
+    if not np.all(ok):
+        raise InputError(f"{name}: every value must be finite" + (" (or -inf for no tone)" if allow_silence else ""))
     a = a.copy()
     a.setflags(write=False)
     return a
@@ -37,7 +42,7 @@ class TwoTone:
 
     Parameters
     ----------
-    probe_db, sup_db : probe and suppressor levels, dB SPL (scalar or 1-D).
+    probe_db, sup_db : probe and suppressor levels, dB SPL (scalar or 1-D); ``sup_db = -inf`` is the probe alone.
     sup_ratio : ``r = w_s / w_p`` (scalar or 1-D, positive, != 1). r > 1: high-side (HSS), r < 1: low-side.
     probe_rad_s : probe frequency; default the CF of ``probe_oscillator``.
     probe_oscillator : 1-based oscillator whose CF is the probe frequency (paper: 5, 6250 rad/s).
@@ -54,31 +59,48 @@ class TwoTone:
 
     def __post_init__(self) -> None:
         for name in ("probe_db", "sup_db", "sup_ratio"):
-            object.__setattr__(self, name, _as_axis(name, getattr(self, name)))
+            object.__setattr__(self, name, _as_axis(name, getattr(self, name), allow_silence=name == "sup_db"))
         if np.any(self.sup_ratio <= 0):
-            raise ValueError("sup_ratio: must be positive")
+            raise InputError("sup_ratio: must be positive")
         if np.any(self.sup_ratio == 1.0):
-            raise ValueError("sup_ratio: must differ from 1 (equal frequencies make one tone)")
+            raise InputError("sup_ratio: must differ from 1 (equal frequencies make one tone)")
         if self.probe_rad_s is not None:
             w = float(self.probe_rad_s)
             if not np.isfinite(w) or w <= 0:
-                raise ValueError(f"probe_rad_s: need a finite positive frequency, got {self.probe_rad_s!r}")
+                raise InputError(f"probe_rad_s: need a finite positive frequency, got {self.probe_rad_s!r}")
             object.__setattr__(self, "probe_rad_s", w)
         if int(self.probe_oscillator) != self.probe_oscillator or self.probe_oscillator < 1:
-            raise ValueError(f"probe_oscillator: need an integer >= 1, got {self.probe_oscillator!r}")
+            raise InputError(f"probe_oscillator: need an integer >= 1, got {self.probe_oscillator!r}")
         object.__setattr__(self, "probe_oscillator", int(self.probe_oscillator))
         for name in ("probe_phase_rad", "sup_phase_rad"):
             v = float(getattr(self, name))
             if not np.isfinite(v):
-                raise ValueError(f"{name}: must be finite")
+                raise InputError(f"{name}: must be finite")
             object.__setattr__(self, name, v)
+
+    @classmethod
+    def from_hz(cls, probe_db: ArrayLike, sup_db: ArrayLike, sup_ratio: ArrayLike, probe_hz: float | None = None,
+                probe_oscillator: int = 5, probe_phase_rad: float = 0.0, sup_phase_rad: float = 0.0) -> TwoTone:
+        """Probe and suppressor with the probe frequency in Hz (default: the CF of ``probe_oscillator``)."""
+        if probe_hz is not None:
+            probe_hz = float(probe_hz)
+            if not np.isfinite(probe_hz) or probe_hz <= 0:
+                raise InputError(f"probe_hz: need a finite positive frequency, got {probe_hz!r}")
+        return cls(probe_db, sup_db, sup_ratio, None if probe_hz is None else float(hz_to_rad_s(probe_hz)),
+                   probe_oscillator, probe_phase_rad, sup_phase_rad)
+
+    def attrs(self) -> dict:
+        """Stimulus parameters that are not coordinates of the result, as netCDF-safe attributes."""
+        return {"probe_oscillator": self.probe_oscillator,
+                "probe_frequency_given": "probe_rad_s" if self.probe_rad_s is not None else "CF of probe_oscillator",
+                "probe_phase_rad": self.probe_phase_rad, "sup_phase_rad": self.sup_phase_rad}
 
     def probe_frequency(self, cochlea: Cochlea) -> float:
         """Probe frequency ``w_p`` in rad/s for this cochlea."""
         if self.probe_rad_s is not None:
             return self.probe_rad_s
         if self.probe_oscillator > cochlea.n:
-            raise ValueError(
+            raise InputError(
                 f"probe_oscillator: {self.probe_oscillator} exceeds the number of oscillators ({cochlea.n})"
             )
         return float(cochlea.cf_rad_s[self.probe_oscillator - 1])
@@ -119,26 +141,26 @@ class Tones:
     def __post_init__(self) -> None:
         w = np.atleast_1d(np.asarray(self.freq_rad_s, dtype=float))
         if w.ndim != 1 or w.size < 1:
-            raise ValueError("freq_rad_s: need at least one frequency")
+            raise InputError("freq_rad_s: need at least one frequency")
         if not np.all(np.isfinite(w)) or np.any(w <= 0):
-            raise ValueError("freq_rad_s: every frequency must be finite and positive")
+            raise InputError("freq_rad_s: every frequency must be finite and positive")
         if len(np.unique(w)) != w.size:
-            raise ValueError("freq_rad_s: frequencies must be distinct")
+            raise InputError("freq_rad_s: frequencies must be distinct")
         if (self.level_db is None) == (self.amplitude is None):
-            raise ValueError("Tones: give exactly one of level_db or amplitude")
+            raise InputError("Tones: give exactly one of level_db or amplitude")
         if self.level_db is not None:
             lev = np.broadcast_to(np.asarray(self.level_db, dtype=float), w.shape).copy()
             if not np.all(np.isfinite(lev)):
-                raise ValueError("level_db: every level must be finite")
+                raise InputError("level_db: every level must be finite")
             amp = np.asarray(db_spl_to_amplitude(lev), dtype=float).reshape(w.shape)
         else:
             amp = np.broadcast_to(np.asarray(self.amplitude, dtype=float), w.shape).copy()
             if not np.all(np.isfinite(amp)) or np.any(amp < 0):
-                raise ValueError("amplitude: every amplitude must be finite and >= 0")
+                raise InputError("amplitude: every amplitude must be finite and >= 0")
         ph = np.zeros_like(w) if self.phase_rad is None else np.broadcast_to(
             np.asarray(self.phase_rad, dtype=float), w.shape).copy()
         if not np.all(np.isfinite(ph)):
-            raise ValueError("phase_rad: every phase must be finite")
+            raise InputError("phase_rad: every phase must be finite")
         for name, a in (("freq_rad_s", w), ("amplitude", amp), ("phase_rad", ph)):
             a.setflags(write=False)
             object.__setattr__(self, name, a)
@@ -148,7 +170,7 @@ class Tones:
     def from_hz(cls, freq_hz: ArrayLike, level_db: ArrayLike | None = None, phase_rad: ArrayLike | None = None,
                 amplitude: ArrayLike | None = None) -> Tones:
         """Tones with frequencies in Hz (stored in rad/s)."""
-        return cls(2.0 * np.pi * np.asarray(freq_hz, dtype=float), level_db=level_db, phase_rad=phase_rad,
+        return cls(np.asarray(hz_to_rad_s(freq_hz), dtype=float), level_db=level_db, phase_rad=phase_rad,
                    amplitude=amplitude)
 
     @property

@@ -10,8 +10,31 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .errors import InputError
+
 #: Input amplitude of 0 dB SPL (paper, Sec. II).
 REFERENCE_AMPLITUDE = 1e-4
+
+#: Unit strings of every result (netCDF ``units`` attributes and JSON ``units`` records).
+AMPLITUDE_UNITS = "input amplitude units (0 dB SPL = 1e-4)"
+LEVEL_UNITS = "dB SPL"
+RAD_S = "rad/s"
+HZ = "Hz"
+DB = "dB"
+
+#: dB per decade of amplitude ratio in each convention (docs/numerics.md Sec. 1): the paper plots
+#: 10 log10 of amplitude ratios, basilar-membrane physiology uses 20 log10.
+DB_FACTOR = {"paper": 10.0, "amplitude": 20.0}
+CONVENTION_LABEL = {"paper": "paper convention, 10 log10 of amplitude ratios",
+                    "amplitude": "amplitude convention, 20 log10 of amplitude ratios"}
+
+
+def db_factor(convention: str) -> float:
+    """10 (``"paper"``) or 20 (``"amplitude"``); any other name raises :class:`InputError`."""
+    factor = DB_FACTOR.get(convention)
+    if factor is None:
+        raise InputError(f"convention: must be 'paper' or 'amplitude', got {convention!r}")
+    return factor
 
 
 def db_spl_to_amplitude(level_db: ArrayLike) -> np.ndarray | float:
@@ -46,8 +69,6 @@ def relative_db(amplitude: ArrayLike, reference: ArrayLike, convention: str = "p
     (slopes against the 20 log10 level axis are half of the amplitude-dB ones).
     ``convention="amplitude"``: ``20 log10(A / A_ref)``, the basilar-membrane convention.
     """
-    factor = {"paper": 10.0, "amplitude": 20.0}.get(convention)
-    if factor is None:
-        raise ValueError(f"convention must be 'paper' or 'amplitude', got {convention!r}")
+    factor = db_factor(convention)
     with np.errstate(divide="ignore", invalid="ignore"):
         return factor * np.log10(np.asarray(amplitude, dtype=float) / np.asarray(reference, dtype=float))

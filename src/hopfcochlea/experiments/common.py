@@ -8,48 +8,41 @@ import numpy as np
 import xarray as xr
 from numpy.typing import ArrayLike
 
+from ..errors import InputError
 from ..model import Cochlea
 from ..steady import steady_state
 from ..stimulus import TwoTone
-from ..units import relative_db
+from ..units import CONVENTION_LABEL, relative_db
 
 #: Suppressor level of the reference response A_{j,30dB} (paper, Sec. III).
 REFERENCE_DB = 30.0
 #: Frequency ratios of the paper's Fig. 3: HSS 8, 4 and LSS 0.25, 0.125.
 PAPER_RATIOS = (8.0, 4.0, 0.25, 0.125)
-PAPER_LEVELS = np.arange(30.0, 100.0 + 0.5, 1.0)
+#: The paper's suppressor levels, 30..100 dB SPL in 1 dB steps (a tuple: module data stays plain).
+PAPER_LEVELS = tuple(float(v) for v in range(30, 101))
 
 
-def parse_levels(text: str) -> np.ndarray:
-    """``"START:STOP:STEP"`` in dB SPL, STOP included (e.g. ``30:100:5``)."""
-    parts = text.split(":")
-    if len(parts) != 3:
-        raise ValueError(f"levels: need START:STOP:STEP, got {text!r}")
-    try:
-        start, stop, step = (float(p) for p in parts)
-    except ValueError:
-        raise ValueError(f"levels: START:STOP:STEP must be numbers, got {text!r}") from None
-    if not all(np.isfinite([start, stop, step])) or step <= 0 or stop < start:
-        raise ValueError(f"levels: need STEP > 0 and STOP >= START, got {text!r}")
-    n = int(np.floor((stop - start) / step + 1e-9)) + 1
-    if n > 100000:
-        raise ValueError(f"levels: {n} levels is too many")
-    return start + step * np.arange(n)
-
-
-def check_reference(levels: np.ndarray, reference_db: float = REFERENCE_DB) -> None:
-    if not np.any(np.isclose(levels, reference_db)):
-        raise ValueError(f"levels: must include the reference suppressor level {reference_db:g} dB SPL")
+def reference_level(levels: ArrayLike, reference_db: float | None = None) -> float:
+    """The reference suppressor level of the relative responses: ``reference_db`` if given (it must be one of
+    ``levels``), else the paper's 30 dB SPL when present, else the lowest level."""
+    lev = np.asarray(levels, float)
+    if reference_db is None:
+        return REFERENCE_DB if np.any(np.isclose(lev, REFERENCE_DB)) else float(lev.min())
+    if not np.any(np.isclose(lev, reference_db)):
+        raise InputError(f"reference_db: {reference_db:g} dB SPL is not among the suppressor levels "
+                         f"({lev.min():g}..{lev.max():g}); include it or leave reference_db out")
+    return float(reference_db)
 
 
 def relative_to_reference(da: xr.DataArray, reference_db: float = REFERENCE_DB,
                           convention: str = "paper") -> xr.DataArray:
-    """``10 log10(A / A_30dB)`` (paper) or ``20 log10`` (amplitude convention) along ``sup_db``."""
-    ref = da.sel(sup_db=reference_db, method="nearest")
+    """``10 log10(A / A_ref)`` (paper) or ``20 log10`` (amplitude convention) along ``sup_db``, the reference at
+    ``reference_db`` (paper Figs. 2-3: 30 dB SPL)."""
+    ref = da.sel(sup_db=reference_db)
     out = xr.apply_ufunc(relative_db, da, ref, kwargs={"convention": convention})
     factor = "10" if convention == "paper" else "20"
     out.attrs = {"long_name": f"{factor} log10({da.name} / {da.name} at {reference_db:g} dB SPL)",
-                 "units": "dB", "convention": convention}
+                 "units": "dB", "convention": CONVENTION_LABEL[convention], "reference_db": reference_db}
     return out
 
 
@@ -70,6 +63,7 @@ def suppressor_sweep(cochlea: Cochlea | None, levels_db: ArrayLike, ratios: Sequ
     every oscillator. Returns the cochlea used (the paper's by default) and the steady-state Dataset."""
     cochlea = Cochlea.paper() if cochlea is None else cochlea
     levels = np.asarray(levels_db, float)
-    check_reference(levels)
+    if levels.ndim != 1 or levels.size < 2:
+        raise InputError("levels_db: need a 1-D array of at least two suppressor levels")
     stim = TwoTone(probe_db, levels, list(ratios), probe_oscillator=probe_oscillator)
     return cochlea, steady_state(cochlea, stim, method=method, strict=strict, progress=progress)

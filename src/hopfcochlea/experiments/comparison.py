@@ -1,4 +1,4 @@
-"""New figure: for each ratio, the full chain (harmonic balance, oscillator 5), the exact two-mode
+"""New figure: for each ratio, the full chain (harmonic balance, at the probe place), the exact two-mode
 solution of the two-oscillator model, and the paper's approximation on one axis, so the reader sees where
 the reduction is faithful (relative responses, paper convention)."""
 
@@ -18,7 +18,9 @@ def compute(fig3_ds: xr.Dataset, fig6_ds: xr.Dataset) -> xr.Dataset:
     ds = xr.merge([chain, theory], compat="override")
     ds["gap_exact_db"] = ds.rel_exact - ds.chain_rel_db
     ds["gap_approx_db"] = ds.rel_approx - ds.chain_rel_db
-    ds.attrs.update(figure="theory vs full chain", convention="paper (10 log10)")
+    ds.attrs.update(figure="theory vs full chain", convention="paper (10 log10)",
+                    reference_db=fig3_ds.attrs.get("reference_db", 30.0),
+                    probe_oscillator=fig3_ds.attrs.get("probe_oscillator", 5))
     return ds
 
 
@@ -34,6 +36,8 @@ def plot(ds: xr.Dataset) -> Figure:
         ax.set_title(f"{paper_label(r)}\nmax |approx - chain| = {gap:.1f} dB", fontsize=8)
         ax.set_xlabel("suppressor level (dB SPL)")
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel(r"$10\log_{10}(A / A_{30\,\mathrm{dB}})$ at the probe place (dB)")
+    ref = ds.attrs.get("reference_db", 30.0)
+    axes[0].set_ylabel(rf"$10\log_{{10}}(A / A_{{{ref:g}\,\mathrm{{dB}}}})$ at the probe place "
+                       f"(oscillator {ds.attrs.get('probe_oscillator', 5)}, dB)")
     axes[0].legend(fontsize=6)
     return fig

@@ -1,4 +1,4 @@
-"""Distortion-product growth (DESIGN Sec. 6, physiology): the cubic distortion product 2 w_1 - w_2
+"""Distortion-product growth (physiology, docs/numerics.md Sec. 6): the cubic distortion product 2 w_1 - w_2
 (component n = -1 with w_1 = w_p, w_2 = w_s) at the probe place vs the level of each primary, the other held
 fixed. Robles et al. (1997) report about 2 dB/dB with the f1 level and 1 dB/dB with the f2 level at low
 levels (amplitude convention, 20 log10), as a cubic nonlinearity gives (c_{-1} ~ f^2 conj(g))."""
@@ -13,8 +13,9 @@ from numpy.typing import ArrayLike
 from ..model import Cochlea
 from ..steady import steady_state
 from ..stimulus import TwoTone
+from ..units import AMPLITUDE_UNITS
 
-LEVELS = np.arange(0.0, 80.0 + 0.5, 2.0)
+LEVELS = tuple(float(v) for v in range(0, 81, 2))
 
 
 def compute(cochlea: Cochlea | None = None, levels_db: ArrayLike = LEVELS, fixed_db: float = 20.0, ratio: float = 1.2,
@@ -31,7 +32,7 @@ def compute(cochlea: Cochlea | None = None, levels_db: ArrayLike = LEVELS, fixed
     problems = "; ".join(p for p in (vary_f1.attrs["problems"], vary_f2.attrs["problems"]) if p != "none")
     dp1 = np.abs(vary_f1.spectrum.sel(component=-1, oscillator=j)).values
     dp2 = np.abs(vary_f2.spectrum.sel(component=-1, oscillator=j)).values
-    units = "input amplitude units (0 dB SPL = 1e-4)"
+    units = AMPLITUDE_UNITS
     return xr.Dataset(
         {"dp_vs_f1": ("level_db", dp1, {"long_name": f"|2w1-w2| at oscillator {j}, f2 at {fixed_db:g} dB SPL",
                                         "units": units}),

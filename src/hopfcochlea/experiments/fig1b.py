@@ -1,5 +1,5 @@
 """Paper Fig. 1B: amplitude response R = |z| of one Stuart-Landau oscillator to ``a e^{i w t}`` vs w / w_c,
-for several input levels (exact: ``R^2 [(|mu| + R^2)^2 + (1 - w/w_c)^2] = a^2``, DESIGN Sec. 2)."""
+for several input levels (exact: ``R^2 [(|mu| + R^2)^2 + (1 - w/w_c)^2] = a^2``, docs/numerics.md Sec. 2)."""
 
 from __future__ import annotations
 

@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
 from ..model import Cochlea
-from .common import PAPER_LEVELS, PAPER_RATIOS, paper_label, relative_to_reference, suppressor_sweep
+from .common import PAPER_LEVELS, PAPER_RATIOS, paper_label, reference_level, relative_to_reference, suppressor_sweep
 
 
 def compute(
@@ -22,15 +22,21 @@ def compute(
     method: str = "auto",
     strict: bool = True,
     progress: bool | Callable[[int, int], None] = False,
+    reference_db: float | None = None,
 ) -> xr.Dataset:
     """Full chain on ``ratios x levels_db``; keeps every oscillator (``probe_amplitude(sup_ratio, sup_db,
-    oscillator)``), the distortion-product spectrum, and the relative responses at the probe place."""
+    oscillator)``), the distortion-product spectrum, and the relative responses at the probe place against the
+    suppressor level ``reference_db`` (default: 30 dB SPL as in the paper if among the levels, else the lowest)."""
+    ref = reference_level(levels_db, reference_db)
     _, ds = suppressor_sweep(cochlea, levels_db, ratios, probe_db, probe_oscillator, method, strict, progress)
     j = probe_oscillator
     out = ds.copy()
-    out["probe_rel_db"] = relative_to_reference(ds.probe_amplitude.sel(oscillator=j, drop=True))
-    out["sup_rel_db"] = relative_to_reference(ds.suppressor_amplitude.sel(oscillator=j, drop=True))
-    out.attrs.update(figure="Ouchi & Nakao Fig. 3", probe_oscillator=j)
+    at_j = {"oscillator": j, "drop": True}
+    out["probe_rel_db"] = relative_to_reference(ds.probe_amplitude.sel(**at_j).drop_vars(["mu", "cf_hz", "cf_rad_s"],
+                                                                                         errors="ignore"), ref)
+    out["sup_rel_db"] = relative_to_reference(ds.suppressor_amplitude.sel(**at_j).drop_vars(
+        ["mu", "cf_hz", "cf_rad_s"], errors="ignore"), ref)
+    out.attrs.update(figure="Ouchi & Nakao Fig. 3", probe_oscillator=j, reference_db=ref)
     return out
 
 
@@ -38,12 +44,13 @@ def plot(ds: xr.Dataset) -> Figure:
     fig = Figure(figsize=(9.0, 3.8), layout="constrained")
     ax_a, ax_b = fig.subplots(1, 2)
     j = int(ds.attrs["probe_oscillator"])
+    ref = f"{ds.attrs.get('reference_db', 30.0):g}"
     for r in ds.sup_ratio.values:
         style = "-" if r > 1 else "--"
         ax_a.plot(ds.sup_db, ds.probe_rel_db.sel(sup_ratio=r), style, label=paper_label(r))
         ax_b.plot(ds.sup_db, ds.sup_rel_db.sel(sup_ratio=r), style, label=paper_label(r))
-    ax_a.set_ylabel(rf"$10\log_{{10}}(A_{j} / A_{{{j},30\,\mathrm{{dB}}}})$ (dB)")
-    ax_b.set_ylabel(rf"$10\log_{{10}}(B_{j} / B_{{{j},30\,\mathrm{{dB}}}})$ (dB)")
+    ax_a.set_ylabel(rf"$10\log_{{10}}(A_{{{j}}} / A_{{{j},{ref}\,\mathrm{{dB}}}})$ (dB)")
+    ax_b.set_ylabel(rf"$10\log_{{10}}(B_{{{j}}} / B_{{{j},{ref}\,\mathrm{{dB}}}})$ (dB)")
     ax_a.set_title(f"(A) probe response at oscillator {j}")
     ax_b.set_title(f"(B) suppressor response at oscillator {j}")
     for ax in (ax_a, ax_b):

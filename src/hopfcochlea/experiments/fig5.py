@@ -1,6 +1,6 @@
 """Paper Fig. 5: the two-oscillator theory's response amplitudes vs suppressor level, log-log
 (LSS solid, HSS dashed): A_probe (probe response) and B_probe (suppressor response) at the probe place,
-from the paper's approximations (Eqs. 9-10 and 16, 19-20), with the exact two-mode solution dotted."""
+from the paper's approximations (Eqs. 8-9 and 17, 22-23), with the exact two-mode solution dotted."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike
 from .. import theory as th
 from ..units import db_spl_to_amplitude
 
-LEVELS = np.arange(0.0, 160.0 + 0.5, 2.0)
+LEVELS = tuple(float(v) for v in range(0, 161, 2))
 RATIOS = (0.125, 8.0)
 
 
@@ -22,7 +22,7 @@ def compute(
     levels_db: ArrayLike = LEVELS, ratios: Sequence[float] = RATIOS, probe_db: float = 30.0, mu: float = -0.05
 ) -> xr.Dataset:
     parts = [
-        th.probe_response(r, levels_db, probe_db, mu)[
+        th.probe_response(probe_db, levels_db, r, mu)[
             ["probe_exact", "sup_exact", "probe_approx", "sup_approx"]
         ].expand_dims(sup_ratio=[r])
         for r in ratios

@@ -11,8 +11,7 @@ from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
 from .. import theory as th
-from ..units import relative_db
-from .common import PAPER_LEVELS, PAPER_RATIOS, REFERENCE_DB, check_reference, paper_label
+from .common import PAPER_LEVELS, PAPER_RATIOS, paper_label, reference_level, relative_to_reference
 
 
 def compute(
@@ -20,23 +19,21 @@ def compute(
     ratios: Sequence[float] = PAPER_RATIOS,
     probe_db: float = 30.0,
     mu: float = -0.05,
+    reference_db: float | None = None,
 ) -> xr.Dataset:
+    """The approximations' and the exact two-mode ``10 log10(A / A_ref)`` per ratio (``rel_approx``,
+    ``rel_exact``), the reference at ``reference_db`` (default 30 dB SPL if among the levels, else the lowest)."""
     levels = np.asarray(levels_db, float)
-    check_reference(levels)
+    ref_db = reference_level(levels, reference_db)
     parts = []
     for r in ratios:
-        d = th.probe_response(r, levels, probe_db, mu)
+        d = th.probe_response(probe_db, levels, r, mu)
         out = d[["probe_exact", "probe_approx"]]
         for var in ("probe_exact", "probe_approx"):
-            ref = d[var].sel(sup_db=REFERENCE_DB)
-            out[var.replace("probe", "rel")] = (
-                "sup_db",
-                relative_db(d[var].values, ref.values),
-                {"units": "dB", "convention": "paper (10 log10)"},
-            )
+            out[var.replace("probe", "rel")] = relative_to_reference(d[var], ref_db)
         parts.append(out.expand_dims(sup_ratio=[r]))
     ds = xr.concat(parts, "sup_ratio")
-    ds.attrs.update(figure="Ouchi & Nakao Fig. 6", probe_db=probe_db, mu=mu)
+    ds.attrs.update(figure="Ouchi & Nakao Fig. 6", probe_db=probe_db, mu=mu, reference_db=ref_db)
     return ds
 
 

@@ -33,7 +33,7 @@ def compute(
         hb = steady_state(
             Cochlea(cf_rad_s=np.array(cf) * w_p, mu=mu), TwoTone(probe_db, levels, r, probe_rad_s=w_p), method="hb"
         )
-        tm = th.probe_response(r, levels, probe_db, mu)
+        tm = th.probe_response(probe_db, levels, r, mu)
         spec = np.abs(hb.spectrum.values)  # (sup_db, oscillator, component)
         K = spec.shape[-1] // 2
         others = spec.copy()

@@ -14,12 +14,13 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from .._version import __version__
 from ..errors import NotConvergedError
 from ..io import atomic_path, to_netcdf
 from ..model import Cochlea
 from . import claims as cl
 from . import comparison, dp_growth, fig1b, fig2, fig3, fig5, fig6, reduction, schematics
-from .common import PAPER_RATIOS
+from .common import PAPER_RATIOS, reference_level
 
 
 @dataclass
@@ -57,13 +58,16 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
         ds = fig3.compute(cochlea, levels, PAPER_RATIOS, probe_db=probe_db, probe_oscillator=probe_oscillator,
                           method=method, strict=False, progress=progress)
         paths = [to_netcdf(ds, out / "fig3.nc")]  # kept even if flagged: nothing computed is lost
+        res.setdefault("missing", {})["fig3"] = f"Fig. 3 did not converge ({ds.attrs['problems']})"
         _raise_if_flagged(ds, paths)
+        del res["missing"]["fig3"]
         res["fig3"] = ds
         save_png(fig3.plot, (ds,), out / "fig3.png")
         return paths
 
     def do_fig2(res: dict, out: Path, save_png: Callable) -> list[Path]:
         if "fig3" not in res:
+            res.setdefault("missing", {})["fig2"] = "Fig. 2 comes from the Fig. 3 solves, which did not converge"
             return []
         ds = fig2.from_steady(cochlea, res["fig3"])  # the same solves as Fig. 3 (r = 0.125 and 8)
         res["fig2"] = ds
@@ -94,7 +98,10 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
     def do_dp(res: dict, out: Path, save_png: Callable) -> list[Path]:
         ds = dp_growth.compute(cochlea, probe_oscillator=probe_oscillator, method=method, strict=False)
         paths = [to_netcdf(ds, out / "dp_growth.nc")]
+        res.setdefault("missing", {})["dp_growth"] = f"the distortion-product solves did not converge " \
+                                                     f"({ds.attrs['problems']})"
         _raise_if_flagged(ds, paths)
+        del res["missing"]["dp_growth"]
         res["dp_growth"] = ds
         save_png(dp_growth.plot, (ds,), out / "dp_growth.png")
         return paths
@@ -107,36 +114,31 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
         return []
 
     def do_report(res: dict, out: Path, save_png: Callable) -> list[Path]:
-        found = []
-        if "fig2" in res:
-            found += cl.fig2_claims(res["fig2"])
-        if "fig3" in res:
-            found += cl.fig3_claims(res["fig3"])
-        if "fig5" in res:
-            found += cl.theory_claims(res["fig5"], res.get("fig3"))
-        if "fig6" in res:
-            found += cl.theory_shape_claims(res["fig6"])
-        if "dp_growth" in res:
-            found += cl.dp_claims(res["dp_growth"])
+        found = cl.all_claims(res, res.get("missing", {}))
         records = [c.as_dict() for c in found]
         paths = [_write_text(out / "claims.json", json.dumps(records, indent=2) + "\n")]
-        paths.append(_write_text(out / "report.md", report_markdown(cochlea, levels, method, res, found)))
+        paths.append(_write_text(out / "report.md", report_markdown(cochlea, levels, method, res, found,
+                                                                         probe_oscillator, probe_db)))
         return paths
 
     return [Step("fig1b", do_fig1b), Step("fig3", do_fig3), Step("fig2", do_fig2), Step("theory", do_theory),
             Step("dp_growth", do_dp), Step("schematics", do_schematics), Step("report", do_report)]
 
 
-def report_markdown(cochlea: Cochlea, levels: np.ndarray, method: str, res: dict, found: list) -> str:
+def report_markdown(cochlea: Cochlea, levels: np.ndarray, method: str, res: dict, found: list,
+                    probe_oscillator: int = 5, probe_db: float = 30.0) -> str:
     """Human-readable account of the run: model, solver diagnostics, each claim measured."""
     lines = ["# hopfcochlea reproduction of Ouchi & Nakao (arXiv:1812.08587)", ""]
+    ref = res["fig3"].attrs["reference_db"] if "fig3" in res else reference_level(levels)
     mu = cochlea.mu
     lines += [
         f"Model: N = {cochlea.n}, mu = {mu[0]:g}" + (" (varies)" if np.ptp(mu) > 0 else "")
         + f", CF {cochlea.cf_rad_s[0]:g} .. {cochlea.cf_rad_s[-1]:g} rad/s, coupling {cochlea.coupling:g}.",
-        f"Suppressor levels {levels[0]:g}..{levels[-1]:g} dB SPL ({levels.size} levels); method `{method}`.",
+        f"Probe {probe_db:g} dB SPL at the CF of oscillator {probe_oscillator}; suppressor levels "
+        f"{levels[0]:g}..{levels[-1]:g} dB SPL ({levels.size} levels); method `{method}`; hopfcochlea "
+        f"{__version__}.",
         "",
-        "Relative responses use the paper's convention 10 log10(A / A_30dB) against the 20 log10 level axis "
+        f"Relative responses use the paper's convention 10 log10(A / A_{ref:g}dB) against the 20 log10 level axis "
         "unless stated; slopes in the 20 log10 (amplitude-dB) convention are twice as large.",
         "",
     ]
@@ -144,10 +146,12 @@ def report_markdown(cochlea: Cochlea, levels: np.ndarray, method: str, res: dict
         ds = res["fig3"]
         lines += ["## Solver diagnostics (Fig. 3 grid)", "",
                   f"- method: {ds.attrs['method_long']}",
-                  f"- all points converged: {bool(ds.converged.all())}",
-                  f"- tolerance reached: {ds.attrs['tolerance_reached']:.2e}"]
-        if "n_harmonics" in ds:
-            lines.append(f"- harmonics per oscillator: {int(ds.n_harmonics.min())}..{int(ds.n_harmonics.max())}")
+                  f"- all points converged: {bool(ds.converged.all())} ({ds.attrs['problems']})",
+                  f"- harmonics per oscillator: {int(ds.n_harmonics.min())}..{int(ds.n_harmonics.max())}"]
+        if ds.attrs["method"] == "hb":
+            lines.append(f"- largest out-of-band estimate: {float(ds.truncation.max()):.2e}")
+        else:
+            lines.append(f"- largest change between the last two windows: {float(ds.change.max()):.2e}")
         if "stable" in ds:
             lines.append(f"- every state stable ({ds.attrs.get('stability', '')}): {bool(ds.stable.all())}, "
                          f"largest bound {float(ds.floquet_max_real.max()):.3g} 1/s")
@@ -157,11 +161,12 @@ def report_markdown(cochlea: Cochlea, levels: np.ndarray, method: str, res: dict
         m = f"{c.measured:.4g}" if isinstance(c.measured, float) else str(c.measured)
         lines.append(f"| {i} | {c.claim}<br><sub>{c.quantity}</sub> | {m} | {c.expected} | "
                      f"{'yes' if c.holds else '**no**'} |")
-    lines += ["", f"{sum(c.holds for c in found)} of {len(found)} claims hold on this run.", ""]
+    lines += ["", "## Summary", "", cl.findings_markdown(found)]
     if "comparison" in res:
         lines += ["## Where the two-oscillator reduction is faithful", "",
                   "Highest suppressor level (dB SPL) below which the theory stays within 1 dB of the full chain's "
-                  "10 log10(A_5/A_5,30dB) (`theory_vs_chain.png`; 'all' = over the whole range):", "",
+                  f"10 log10(A_{probe_oscillator}/A_{probe_oscillator},{ref:g}dB) (`theory_vs_chain.png`; 'all' = "
+                  "over the whole range):", "",
                   "| r | exact two-mode | paper approximation |", "|---|---|---|"]
         for r, row in cl.faithful_range(res["comparison"]).items():
             cells = ["all" if v is None else f"< {v:g}" for v in (row["gap_exact_db"], row["gap_approx_db"])]

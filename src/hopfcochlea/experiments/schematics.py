@@ -75,7 +75,7 @@ def fig7(fig2_ds: xr.Dataset) -> Figure:
     for k, r in enumerate(ratios):
         y = 2.0 * (len(ratios) - 1 - k)
         js = int(fig2_ds.sup_place.sel(sup_ratio=r))
-        s = fig2_ds.suppression_db.sel(sup_ratio=r, sup_db=top).values
+        s = fig2_ds.probe_rel_db.sel(sup_ratio=r, sup_db=top).values
         dom = np.nonzero(s < s[jp - 1])[0]
         colors = ["w"] * n
         colors[jp - 1] = "0.6"

@@ -1,4 +1,4 @@
-"""Harmonic balance for two-tone steady states of the chain (DESIGN Sec. 3).
+"""Harmonic balance for two-tone steady states of the chain (docs/numerics.md Sec. 3).
 
 In the frame rotating with the probe, ``z_j = e^{i w_p t} u_j``, the response to
 ``F_ext = f e^{i w_p t} + g e^{i w_s t}`` is periodic with period ``2 pi / D``, ``D = w_s - w_p``, for every
@@ -22,22 +22,21 @@ Stability. For two solutions u, v of one oscillator driven by the same input,
 every Floquet exponent obeys that bound (``floquet_bound``, cheap, the default). ``hill_max_real`` computes
 the exponents themselves from the complex Hill matrix (the tests check them against the bound).
 Because the chain is feed-forward its Floquet spectrum is the union of the oscillators' ones.
+
+Memory follows use: each line's coefficient buffer grows to the K its points reach (never ``K_max``), and lines
+run in threads (the kernels release the GIL) rather than a parallel kernel, which would cost compile time.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-from .cubic import cubic_root_scalar
-
-# Status codes per oscillator
-OK = 0
-NEWTON_FAILED = 1
-K_LIMIT = 2
+from ..status import HARMONIC_LIMIT, INPUT_NOT_CONVERGED, NEWTON_FAILED, NON_FINITE, OK, SINGULAR_JACOBIAN
+from .coefficients import detuning_diag, floquet_bound, mean_field_guess, norm_inf, pad, threaded, trimmed_k
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _products(c):
     """Spectra of |u|^2 (P, -2K..2K), u^2 (S, -2K..2K) and |u|^2 u (Q, -3K..3K) by exact convolution."""
     n2 = c.size
@@ -60,34 +59,18 @@ def _products(c):
     return P, S, Q
 
 
-@njit(cache=True)
-def _diag(K, w, mu, wp, D):
-    a = np.empty(2 * K + 1, dtype=np.complex128)
-    for i in range(2 * K + 1):
-        a[i] = 1j * ((wp + (i - K) * D) / w - 1.0) - mu
-    return a
-
-
-@njit(cache=True)
-def _pad(x, K):
-    """Coefficient vector x (any length 2k+1) re-centred to length 2K+1 (truncating or zero-padding)."""
-    k = (x.size - 1) // 2
-    out = np.zeros(2 * K + 1, dtype=np.complex128)
-    for i in range(x.size):
-        n = i - k
-        if -K <= n <= K:
-            out[n + K] = x[i]
-    return out
-
-
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _residual(c, a, F, K):
+    # explicit loops, not array expressions: numba's broadcasting checks would pull in (and compile) its
+    # string-formatting machinery, seconds of a first run
     P, S, Q = _products(c)
-    R = a * c + Q[2 * K : 4 * K + 1] - F
+    R = np.empty(2 * K + 1, dtype=np.complex128)
+    for i in range(2 * K + 1):
+        R[i] = a[i] * c[i] + Q[2 * K + i] - F[i]
     return R, P, S, Q
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _newton_matrix(a, P, S, K):
     n2 = 2 * K + 1
     J = np.empty((2 * n2, 2 * n2))
@@ -106,11 +89,13 @@ def _newton_matrix(a, P, S, K):
     return J
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def solve_dense(J, rhs):
-    """x with J x = rhs: Gaussian elimination with partial pivoting (J, rhs overwritten). The systems are
-    small (2(2K+1) <= ~500) and well conditioned; a hand loop compiles far faster than LAPACK bindings."""
+    """(x, ok) with J x = rhs: Gaussian elimination with partial pivoting (J, rhs overwritten); ok is False
+    for a matrix singular to working precision. The systems are small (2(2K+1) <= ~500) and well conditioned;
+    a hand loop compiles far faster than LAPACK bindings."""
     n = rhs.size
+    x = np.zeros(n)
     for k in range(n):
         p = k
         best = abs(J[k, k])
@@ -118,8 +103,8 @@ def solve_dense(J, rhs):
             if abs(J[i, k]) > best:
                 best = abs(J[i, k])
                 p = i
-        if best == 0.0:
-            raise ZeroDivisionError("singular harmonic-balance Jacobian")
+        if not best > 0.0:  # zero or NaN pivot
+            return x, False
         if p != k:
             for m in range(k, n):
                 J[k, m], J[p, m] = J[p, m], J[k, m]
@@ -131,97 +116,70 @@ def solve_dense(J, rhs):
                 for m in range(k + 1, n):
                     J[i, m] -= factor * J[k, m]
                 rhs[i] -= factor * rhs[k]
-    x = np.empty(n)
     for k in range(n - 1, -1, -1):
         acc = rhs[k]
         for m in range(k + 1, n):
             acc -= J[k, m] * x[m]
         x[k] = acc / J[k, k]
-    return x
+    return x, True
 
 
-@njit(cache=True)
-def _norm_inf(x):
-    m = 0.0
-    for v in x:
-        av = abs(v)
-        if av > m:
-            m = av
-    return m
-
-
-@njit(cache=True)
-def mean_field_guess(F, K, w, mu, wp, D, sweeps=12):
-    """Start for Newton: each component driven alone, damped by the others (Gauss-Seidel on
-    ``c_n [(-mu + 2 X_{!n} + |c_n|^2) + i d_n] = F_n``; the two-mode ansatz of paper Eqs. 7-8)."""
-    Fp = _pad(F, K)
-    a = _diag(K, w, mu, wp, D)
-    c = np.zeros(2 * K + 1, dtype=np.complex128)
-    total = 0.0
-    for _ in range(sweeps):
-        for i in range(2 * K + 1):
-            if Fp[i] == 0:
-                continue
-            others = total - abs(c[i]) ** 2
-            if others < 0.0:
-                others = 0.0
-            p = a[i].real + 2.0 * others
-            d = a[i].imag
-            y = cubic_root_scalar(p, d * d, abs(Fp[i]) ** 2)
-            new = Fp[i] / ((p + y) + 1j * d)
-            total += abs(new) ** 2 - abs(c[i]) ** 2
-            c[i] = new
-    return c
-
-
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def newton_oscillator(c0, F, w, mu, wp, D, tol, max_iter):
-    """Newton on (HB) at fixed K = (len(c0) - 1) / 2. Returns (c, residual_inf, iterations, ok)."""
+    """Newton on (HB) at fixed K = (len(c0) - 1) / 2. Returns (c, residual_inf, iterations, status)."""
     K = (c0.size - 1) // 2
-    a = _diag(K, w, mu, wp, D)
-    Fp = _pad(F, K)
+    a = detuning_diag(K, w, mu, wp, D)
+    Fp = pad(F, K)
     c = c0.copy()
     R, P, S, _ = _residual(c, a, Fp, K)
-    rn = _norm_inf(R)
-    scale = max(_norm_inf(Fp), 1e-300)
+    rn = norm_inf(R)
+    scale = max(norm_inf(Fp), 1e-300)
     n2 = 2 * K + 1
     rhs = np.empty(2 * n2)
+    dc = np.empty(n2, dtype=np.complex128)
+    trial = np.empty(n2, dtype=np.complex128)
     for it in range(max_iter):
         if rn <= tol * scale:
-            return c, rn, it, True
+            return c, rn, it, OK
+        if not np.isfinite(rn):
+            return c, rn, it, NON_FINITE
         J = _newton_matrix(a, P, S, K)
         for i in range(n2):
             rhs[i] = -R[i].real
             rhs[n2 + i] = -R[i].imag
-        sol = solve_dense(J, rhs.copy())
-        dc = sol[:n2] + 1j * sol[n2:]
+        sol, regular = solve_dense(J, rhs.copy())
+        if not regular:
+            return c, rn, it, SINGULAR_JACOBIAN
+        for i in range(n2):
+            dc[i] = sol[i] + 1j * sol[n2 + i]
         step = 1.0
         accepted = False
         for _ in range(30):  # backtracking: never accept a step that raises the residual
-            trial = c + step * dc
+            for i in range(n2):
+                trial[i] = c[i] + step * dc[i]
             Rt, Pt, St, _ = _residual(trial, a, Fp, K)
-            rt = _norm_inf(Rt)
+            rt = norm_inf(Rt)
             if rt < rn or rt <= tol * scale:
-                c, R, P, S, rn = trial, Rt, Pt, St, rt
+                c, R, P, S, rn = trial.copy(), Rt, Pt, St, rt
                 accepted = True
                 break
             step *= 0.5
         if not accepted:
             # stagnation at rounding level is convergence; anything else is a failure
-            return c, rn, it, rn <= 1e3 * tol * scale
-    return c, rn, max_iter, rn <= tol * scale
+            return c, rn, it, OK if rn <= 1e3 * tol * scale else NEWTON_FAILED
+    return c, rn, max_iter, OK if rn <= tol * scale else NEWTON_FAILED
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def out_of_band(c, F, w, mu, wp, D):
     """Estimated coefficients beyond the truncation, ``(F_n - (|u|^2 u)_n) / a_n`` for K < |n| <= 3K
     (and any input component beyond 3K). Returns (estimate on -3K..3K, largest modulus outside |n|<=K)."""
     K = (c.size - 1) // 2
     Kq = max(3 * K, (F.size - 1) // 2)
     P, S, Q = _products(c)
-    Fq = _pad(F, Kq)
-    Qq = _pad(Q, Kq)
-    a = _diag(Kq, w, mu, wp, D)
+    Fq = pad(F, Kq)
+    Qq = pad(Q, Kq)
+    a = detuning_diag(Kq, w, mu, wp, D)
     est = np.zeros(2 * Kq + 1, dtype=np.complex128)
     worst = 0.0
     for i in range(2 * Kq + 1):
@@ -235,7 +193,7 @@ def out_of_band(c, F, w, mu, wp, D):
     return est, worst
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def hill_max_real(c, w, mu, wp, D):
     """Largest real part of the Floquet exponents (1/s) of the linearisation about u(t) (Hill method).
 
@@ -265,29 +223,7 @@ def hill_max_real(c, w, mu, wp, D):
     return best
 
 
-@njit(cache=True)
-def floquet_bound(c, w, mu):
-    """Upper bound ``-w (|mu| + min_t |u(t)|^2)`` (mu <= 0) on the Floquet exponents' real parts;
-    ``min_t |u|^2`` on a grid 8x finer than the harmonics (the minimum of a trigonometric polynomial)."""
-    K = (c.size - 1) // 2
-    n_t = 16 * (2 * K + 1)
-    rot = np.empty(c.size, dtype=np.complex128)
-    term = c.copy()
-    for i in range(c.size):
-        rot[i] = np.exp(2j * np.pi * (i - K) / n_t)
-    xmin = np.inf
-    for _ in range(n_t):
-        acc = 0j
-        for i in range(c.size):
-            acc += term[i]
-            term[i] *= rot[i]  # c_n e^{2 pi i n m / n_t}, advanced one grid point
-        x = acc.real * acc.real + acc.imag * acc.imag
-        if x < xmin:
-            xmin = x
-    return -w * (abs(mu) + xmin) if mu <= 0 else w * mu
-
-
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def solve_oscillator(F, w, mu, wp, D, c_start, K_min, K_max, tol, tol_k, max_iter):
     """Solve one oscillator with adaptive K. ``c_start`` (any length, may be empty) seeds Newton.
 
@@ -299,120 +235,121 @@ def solve_oscillator(F, w, mu, wp, D, c_start, K_min, K_max, tol, tol_k, max_ite
         K = max(K, (c_start.size - 1) // 2)
     K = min(K, K_max)
     if c_start.size > 0:
-        c = _pad(c_start, K)
+        c = pad(c_start, K)
     else:
-        c = mean_field_guess(F, K, w, mu, wp, D)
+        c, good = mean_field_guess(F, K, w, mu, wp, D)
+        if not good:
+            return c, K, np.inf, 0, NON_FINITE, np.inf
     total_it = 0
     while True:
-        c_new, rn, it, ok = newton_oscillator(c, F, w, mu, wp, D, tol, max_iter)
+        c_new, rn, it, st = newton_oscillator(c, F, w, mu, wp, D, tol, max_iter)
         total_it += it
-        if not ok and c_start.size > 0:
+        if st != OK and c_start.size > 0:
             # continuation start failed: retry from the mean-field guess
-            c_new, rn, it, ok = newton_oscillator(mean_field_guess(F, K, w, mu, wp, D), F, w, mu, wp, D,
-                                                  tol, max_iter)
+            guess, good = mean_field_guess(F, K, w, mu, wp, D)
+            c_new, rn, it, st = newton_oscillator(guess, F, w, mu, wp, D, tol, max_iter)
             total_it += it
-        if not ok:
-            return c_new, K, rn, total_it, NEWTON_FAILED, np.inf
+        if st != OK:
+            return c_new, K, rn, total_it, st, np.inf
         est, worst = out_of_band(c_new, F, w, mu, wp, D)
-        cmax = max(_norm_inf(c_new), 1e-300)
+        cmax = max(norm_inf(c_new), 1e-300)
         tail = worst / cmax
         if tail <= tol_k:
             return c_new, K, rn, total_it, OK, tail
         if K >= K_max:
-            return c_new, K, rn, total_it, K_LIMIT, tail
+            return c_new, K, rn, total_it, HARMONIC_LIMIT, tail
         K = min(2 * K, K_max)
-        c = _pad(est, K)
+        c = pad(est, K)
 
 
-@njit(cache=True)
-def trimmed_k(c, K_min, floor):
-    """Smallest K' >= K_min keeping every |c_n| > floor max|c|."""
-    K = (c.size - 1) // 2
-    cut = floor * _norm_inf(c)
-    k = K
-    while k > K_min and abs(c[K - k]) <= cut and abs(c[K + k]) <= cut:
-        k -= 1
-    return k
-
-
-@njit(cache=True)
-def _solve_line(cf, mu, kappa, wp, D, f, g, K_min, K_max, tol, tol_k, max_iter, stability, coef, k_used, resid,
-                iters, status, tail, floq):
+@njit(cache=True, nogil=True)
+def solve_line(cf, mu, kappa, wp, D, f, g, K_min, K_max, tol, tol_k, max_iter, bound):
     """One line of points down the chain; each point starts from the previous point's solution
-    (continuation in level). One compiled function: every extra layer of calls costs compile time."""
+    (continuation in level). The coefficient buffer (P, N, 2 cap + 1) grows to the largest K reached.
+
+    Returns (coef, K used, residual, iterations, status, tail, Floquet bound or NaN), each (P, N) but coef.
+    """
     N = cf.size
-    n2 = 2 * K_max + 1
+    P = f.size
+    cap = K_min
+    coef = np.zeros((P, N, 2 * cap + 1), dtype=np.complex128)
+    k_used = np.zeros((P, N), dtype=np.int64)
+    resid = np.zeros((P, N))
+    iters = np.zeros((P, N), dtype=np.int64)
+    status = np.zeros((P, N), dtype=np.int64)
+    tail = np.zeros((P, N))
+    floq = np.full((P, N), np.nan)
     start_k = -np.ones(N, dtype=np.int64)
-    starts = np.zeros((N, n2), dtype=np.complex128)
     empty = np.zeros(0, dtype=np.complex128)
-    for p in range(f.size):
+    for p in range(P):
         F = np.zeros(3, dtype=np.complex128)
         F[1] = f[p]
         F[2] = g[p]
+        upstream_ok = True
         for j in range(N):
             k0 = start_k[j]
-            cs = starts[j, K_max - k0 : K_max + k0 + 1].copy() if k0 >= 0 else empty
+            cs = coef[p - 1, j, cap - k0 : cap + k0 + 1].copy() if k0 >= 0 else empty
             c, K, rn, it, st, tr = solve_oscillator(F, cf[j], mu[j], wp[p], D[p], cs, K_min, K_max, tol, tol_k,
                                                     max_iter)
-            coef[p, j, :] = _pad(c, K_max)
+            if K > cap:  # grow the buffer (centred copy) to the new K
+                grown = np.zeros((P, N, 2 * K + 1), dtype=np.complex128)
+                for q in range(P):  # loops, not a slice assignment (see _residual)
+                    for m in range(N):
+                        for i in range(2 * cap + 1):
+                            grown[q, m, K - cap + i] = coef[q, m, i]
+                coef = grown
+                cap = K
+            for i in range(c.size):
+                coef[p, j, cap - K + i] = c[i]
             k_used[p, j] = K
             resid[p, j] = rn
             iters[p, j] = it
-            status[p, j] = st
             tail[p, j] = tr
-            floq[p, j] = floquet_bound(c, cf[j], mu[j]) if stability == 1 else np.nan
+            if bound:
+                floq[p, j] = floquet_bound(c, cf[j], mu[j])
             if st == OK:
-                starts[j, :] = coef[p, j, :]
                 start_k[j] = trimmed_k(c, K_min, 1e-3 * tol_k)  # the next point's start
+                if not upstream_ok:
+                    st = INPUT_NOT_CONVERGED
             else:
                 start_k[j] = -1
-            F = kappa * c
+                upstream_ok = False
+            status[p, j] = st
+            F = np.empty(c.size, dtype=np.complex128)
+            for i in range(c.size):
+                F[i] = kappa * c[i]
+    return coef, k_used, resid, iters, status, tail, floq
 
 
-def _allocate(L, Pn, N, K_max):
-    n2 = 2 * K_max + 1
-    return (np.zeros((L, Pn, N, n2), dtype=np.complex128), np.zeros((L, Pn, N), dtype=np.int64),
-            np.zeros((L, Pn, N)), np.zeros((L, Pn, N), dtype=np.int64), np.zeros((L, Pn, N), dtype=np.int64),
-            np.zeros((L, Pn, N)), np.zeros((L, Pn, N)))
-
-
-@njit(cache=True, parallel=True)
-def _lines_parallel(cf, mu, kappa, wp, D, f, g, K_min, K_max, tol, tol_k, max_iter, stability, coef, k_used, resid,
-                    iters, status, tail, floq):
-    for line in prange(f.shape[0]):
-        _solve_line(cf, mu, kappa, wp[line], D[line], f[line], g[line], K_min, K_max, tol, tol_k, max_iter,
-                    stability, coef[line], k_used[line], resid[line], iters[line], status[line], tail[line],
-                    floq[line])
-
-
-#: Below this many lines the serial kernel is used (it compiles faster; parallelism pays only for big grids).
-PARALLEL_MIN_LINES = 8
-
-
-def solve_lines(cf, mu, kappa, wp, D, f, g, K_min, K_max, tol, tol_k, max_iter, stability):
+def solve_lines(cf, mu, kappa, wp, D, f, g, K_min, K_max, tol, tol_k, max_iter, stability, progress=None):
     """Batched harmonic balance over ``L`` lines of ``P`` points each (arrays ``wp, D, f, g`` of shape (L, P)).
 
-    Lines run in parallel (numba ``prange``) when there are at least ``PARALLEL_MIN_LINES``; along a line each
-    point starts from the previous point's solution (continuation in level). ``stability``: 0 none, 1 the
-    contraction bound, 2 Hill-matrix exponents. Returns coefficients (L, P, N, 2 K_max + 1) and diagnostics
+    Lines run in threads (one per core; the kernel releases the GIL); along a line each point starts from the
+    previous point's solution (continuation in level). ``stability``: 0 none, 1 the contraction bound, 2
+    Hill-matrix exponents. Returns coefficients (L, P, N, 2 K + 1) with K the largest reached, and diagnostics
     (K used, residual, Newton iterations, status, truncation estimate, Floquet value), each (L, P, N).
+    ``progress(done, total)`` is called as lines finish.
     """
     L, Pn = f.shape
-    out = _allocate(L, Pn, cf.size, K_max)
-    args = (cf, mu, kappa, wp, D, f, g, K_min, K_max, tol, tol_k, max_iter, min(stability, 1), *out)
-    if L >= PARALLEL_MIN_LINES:
-        _lines_parallel(*args)
-    else:
-        for line in range(L):
-            _solve_line(cf, mu, kappa, wp[line], D[line], f[line], g[line], K_min, K_max, tol, tol_k, max_iter,
-                        min(stability, 1), *(a[line] for a in out))
-    coef, k_used, resid, iters, status, tail, floq = out
+    args = (cf, mu, kappa)
+    rest = (K_min, K_max, tol, tol_k, max_iter, stability >= 1)
+
+    def line(i):
+        return solve_line(*args, wp[i], D[i], f[i], g[i], *rest)
+
+    parts = threaded(line, range(L), progress)
+    K = max((p[0].shape[-1] - 1) // 2 for p in parts)
+    coef = np.zeros((L, Pn, cf.size, 2 * K + 1), dtype=np.complex128)
+    for i, part in enumerate(parts):
+        k = (part[0].shape[-1] - 1) // 2
+        coef[i, :, :, K - k : K + k + 1] = part[0]
+    k_used, resid, iters, status, tail, floq = (np.stack([p[m] for p in parts]) for m in range(1, 7))
     if stability == 2:
         _hill_pass(coef, k_used, status, cf, mu, wp, D, floq)
-    return out
+    return coef, k_used, resid, iters, status, tail, floq
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _hill_pass(coef, k_used, status, cf, mu, wp, D, floq):
     L, Pn, N, n2 = coef.shape
     Kc = (n2 - 1) // 2

@@ -1,4 +1,4 @@
-"""Exact single-tone steady state of the chain (DESIGN Sec. 2, paper Fig. 1B).
+"""Exact single-tone steady state of the chain (docs/numerics.md Sec. 2, paper Fig. 1B).
 
 For ``F_ext = a e^{i w t}`` each oscillator responds at the input frequency only, ``z_j = u_j e^{i w t}``
 with constant ``u_j``. Substituting in Eq. 1:
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InputError
 from .cubic import cubic_root
 
 
@@ -26,7 +27,7 @@ def single_tone_cascade(
     cf = np.asarray(cf_rad_s, dtype=float)
     mu = np.asarray(mu, dtype=float)
     if np.any(mu > 0):
-        raise ValueError("mu > 0: the single-tone steady state is not unique")
+        raise InputError("mu > 0: the single-tone steady state is not unique")
     w, a = np.broadcast_arrays(np.asarray(freq_rad_s, dtype=float), np.asarray(amplitude, dtype=complex))
     out = np.empty(w.shape + (cf.size,), dtype=complex)
     forcing = a.astype(complex)

@@ -1,4 +1,4 @@
-"""Compiled fixed-step time integration of the chain (paper Eq. 1; DESIGN Sec. 4).
+"""Compiled fixed-step time integration of the chain (paper Eq. 1; docs/numerics.md Sec. 4).
 
 Scheme: integrating-factor (Lawson) RK4 in the frame rotating at a reference frequency ``w_r``,
 ``z_j = e^{i w_r t} u_j``:
@@ -25,10 +25,13 @@ Two engines share the step:
 
 from __future__ import annotations
 
-import numpy as np
-from numba import njit, prange
+import os
 
-from .harmonic_balance import mean_field_guess, trimmed_k
+import numpy as np
+from numba import njit
+
+from ..status import INPUT_NOT_CONVERGED, NON_FINITE, OK, TIME_BUDGET, VERIFY_FAILED
+from .coefficients import floquet_bound, mean_field_guess, threaded, trimmed_k
 
 TWO_PI = 2.0 * np.pi
 #: Rounding noise per sqrt(step) of fixed-step integration, relative to the largest component
@@ -36,27 +39,37 @@ TWO_PI = 2.0 * np.pi
 ROUNDING_FLOOR = 2e-16
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _nl(u, w, forcing):
     return w * (forcing - (u.real * u.real + u.imag * u.imag) * u)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
+def lawson_rk4(u, E, E2, h, w, f1, f2, f3, f4):
+    """One Lawson RK4 step of one oscillator, ``E = e^{L h / 2}``, ``E2 = E^2``, forcings ``f1..f4`` at the four
+    stages (t, t + h/2, t + h/2, t + h). Returns the new state and the stage states 2-4 (the forcing of the
+    next oscillator of the chain at those stages, over kappa). The only place the scheme is written."""
+    k1 = _nl(u, w, f1)
+    s2 = E * (u + 0.5 * h * k1)
+    k2 = _nl(s2, w, f2)
+    s3 = E * u + 0.5 * h * k2
+    k3 = _nl(s3, w, f3)
+    s4 = E2 * u + h * E * k3
+    k4 = _nl(s4, w, f4)
+    return E2 * u + (h / 6.0) * (E2 * k1 + 2.0 * E * (k2 + k3) + k4), s2, s3, s4
+
+
+@njit(cache=True, nogil=True)
 def integrate_chain(u, cf, mu, kappa, w_ref, amp, nu, t0, h, n_steps, record_every, out):
     """Integrate the whole chain for ``n_steps`` steps of size ``h`` from time ``t0`` (in place on ``u``).
 
     Input ``F_ext e^{-i w_r t} = sum_k amp_k e^{i nu_k t}`` (``amp`` complex, ``nu_k = w_k - w_r``).
     Every ``record_every`` steps the state is written to ``out[r, :]`` (``out`` may have 0 rows).
-    Returns the final time.
+    Returns the final time, or NaN if the state became non-finite (``u`` then holds it).
     """
     N = cf.size
     E = np.exp((cf * (mu + 1j) - 1j * w_ref) * (0.5 * h))
     E2 = E * E
-    k1 = np.empty(N, dtype=np.complex128)
-    k2 = np.empty(N, dtype=np.complex128)
-    k3 = np.empty(N, dtype=np.complex128)
-    k4 = np.empty(N, dtype=np.complex128)
-    st = np.empty(N, dtype=np.complex128)
     n_rec = out.shape[0]
     rec = 0
     t = t0
@@ -71,38 +84,20 @@ def integrate_chain(u, cf, mu, kappa, w_ref, amp, nu, t0, h, n_steps, record_eve
             fa += amp[k] * np.exp(1j * nu[k] * t)
             fb += amp[k] * np.exp(1j * nu[k] * (t + 0.5 * h))
             fc += amp[k] * np.exp(1j * nu[k] * (t + h))
-        # stage 1
-        prev = fa
+        p1, p2, p3, p4 = fa, fb, fb, fc
         for j in range(N):
-            k1[j] = _nl(u[j], cf[j], prev)
-            prev = kappa * u[j]
-        # stage 2
-        prev = fb
-        for j in range(N):
-            st[j] = E[j] * (u[j] + 0.5 * h * k1[j])
-            k2[j] = _nl(st[j], cf[j], prev)
-            prev = kappa * st[j]
-        # stage 3
-        prev = fb
-        for j in range(N):
-            st[j] = E[j] * u[j] + 0.5 * h * k2[j]
-            k3[j] = _nl(st[j], cf[j], prev)
-            prev = kappa * st[j]
-        # stage 4
-        prev = fc
-        for j in range(N):
-            st[j] = E2[j] * u[j] + h * E[j] * k3[j]
-            k4[j] = _nl(st[j], cf[j], prev)
-            prev = kappa * st[j]
-        for j in range(N):
-            u[j] = E2[j] * u[j] + (h / 6.0) * (E2[j] * k1[j] + 2.0 * E[j] * (k2[j] + k3[j]) + k4[j])
+            old = u[j]
+            u[j], s2, s3, s4 = lawson_rk4(old, E[j], E2[j], h, cf[j], p1, p2, p3, p4)
+            p1, p2, p3, p4 = kappa * old, kappa * s2, kappa * s3, kappa * s4
+        if not np.isfinite(u[N - 1]):
+            return np.nan
         t = t0 + (s + 1) * h
     if record_every > 0 and n_steps % record_every == 0 and rec < n_rec:
         out[rec, :] = u
     return t
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _forcing_table(F, D, M):
     """Forcing ``sum_n F_n e^{i n D t}`` at the half steps ``t = m h / 2``, h = T / M, m = 0..2M-1."""
     K = (F.size - 1) // 2
@@ -117,7 +112,7 @@ def _forcing_table(F, D, M):
     return tab
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _periods(u, lam, w, tab, M, h, n_periods, samples):
     """Lawson RK4 over whole periods for one oscillator; the last period's M states go to ``samples``."""
     E = np.exp(lam * 0.5 * h)
@@ -131,18 +126,12 @@ def _periods(u, lam, w, tab, M, h, n_periods, samples):
                 x = u.real * u.real + u.imag * u.imag
                 if x < xmin:
                     xmin = x
-            fa = tab[2 * m]
             fb = tab[2 * m + 1]
-            fc = tab[(2 * m + 2) % (2 * M)]
-            k1 = _nl(u, w, fa)
-            k2 = _nl(E * (u + 0.5 * h * k1), w, fb)
-            k3 = _nl(E * u + 0.5 * h * k2, w, fb)
-            k4 = _nl(E2 * u + h * E * k3, w, fc)
-            u = E2 * u + (h / 6.0) * (E2 * k1 + 2.0 * E * (k2 + k3) + k4)
+            u, _, _, _ = lawson_rk4(u, E, E2, h, w, tab[2 * m], fb, fb, tab[(2 * m + 2) % (2 * M)])
     return u, xmin
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _dft(samples, D, K_cap):
     """Fourier coefficients c_n of one period sampled at M points (rotating frame), |n| <= K with K
     grown until three successive pairs c_{+-n} fall below 1e-15 of the largest (the rounding level of the
@@ -176,7 +165,7 @@ def _dft(samples, D, K_cap):
     return c[K_cap - K : K_cap + K + 1].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def step_count(F, w, mu, wp, D, c_h, min_steps):
     """Steps per period M (even) so that h Lambda <= c_h, with Lambda the fastest non-exact rate:
     nonlinear ``3 w X`` (X bounds |u|^2: X^3 <= max|F|^2) plus the largest detuning ``|w_p + n D - w|``
@@ -203,7 +192,7 @@ def step_count(F, w, mu, wp, D, c_h, min_steps):
     return M
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _relative_change(c, c_old, noise):
     """Largest ``(|c_n - c_old,n| - noise) / |c_n|`` over the components above 1e-9 of the largest."""
     cmax = 0.0
@@ -220,10 +209,10 @@ def _relative_change(c, c_old, noise):
     return change
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _settle(u, F, w, mu, wp, D, M, rtol, t, t_end, steps):
     """Integrate whole periods at M steps per period from state ``u`` at time ``t`` until two windows
-    agree to ``rtol`` or ``t_end``. Returns (c, converged, change, t, steps, u)."""
+    agree to ``rtol`` or ``t_end``. Returns (c, status, change, t, steps, u)."""
     T = TWO_PI / abs(D)
     h = T / M
     K_cap = min(M // 2 - 1, 256)
@@ -239,6 +228,8 @@ def _settle(u, F, w, mu, wp, D, M, rtol, t, t_end, steps):
         n_per = 1 if sigma <= 0 else max(1, int(np.ceil(1.0 / (sigma * T))))
         n_per = min(n_per, max(1, int(np.ceil((t_end - t) / T))))
         u, xmin = _periods(u, lam, w, tab, M, h, n_per, samples)
+        if not np.isfinite(u):
+            return c_old, NON_FINITE, change, t, steps, u
         t += n_per * T
         steps += n_per * M
         c = _dft(samples, D, K_cap)
@@ -250,30 +241,36 @@ def _settle(u, F, w, mu, wp, D, M, rtol, t, t_end, steps):
             # fixed-step integration (ROUNDING_FLOOR sqrt(steps) of the largest)
             change = _relative_change(c, c_old, ROUNDING_FLOOR * np.sqrt(n_per * M) * cmax)
             if change <= rtol:
-                return c, True, change, t, steps, u
+                return c, OK, change, t, steps, u
         c_old = c
         have_old = True
-    return c_old, False, change, t, steps, u
+    return c_old, TIME_BUDGET, change, t, steps, u
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, min_steps, verify):
     """Periodic steady state of one oscillator driven by the periodic forcing ``F`` (coefficients).
 
     With ``verify`` the converged state is carried on at half the step until steady again; the relative
     change of the probe and suppressor components (``step_change``, ~15/16 of the coarse solution's
     discretisation error for a 4th-order scheme) is returned and the finer coefficients are kept.
-    Returns (c over the resolved harmonics, converged, last change, simulated time, steps, step_change).
+    A beat period ``2 pi / |D|`` longer than ``max_time`` is not integrated at all (status time_budget).
+    Returns (c over the resolved harmonics, status, last change, simulated time, steps, step_change).
     """
+    empty = np.zeros(1, dtype=np.complex128)
+    if TWO_PI / abs(D) > max_time:
+        return empty, TIME_BUDGET, np.inf, 0.0, 0, np.nan
     M = step_count(F, w, mu, wp, D, c_h, min_steps)
-    guess = mean_field_guess(F, max((F.size - 1) // 2, 1), w, mu, wp, D)
+    guess, good = mean_field_guess(F, max((F.size - 1) // 2, 1), w, mu, wp, D)
+    if not good:
+        return empty, NON_FINITE, np.inf, 0.0, 0, np.nan
     u = 0j
     for v in guess:
         u += v
-    c, ok, change, t, steps, u = _settle(u, F, w, mu, wp, D, M, rtol, 0.0, max_time, 0)
+    c, st, change, t, steps, u = _settle(u, F, w, mu, wp, D, M, rtol, 0.0, max_time, 0)
     step_change = np.nan
-    if verify and ok:
-        c2, ok, change, t, steps, u = _settle(u, F, w, mu, wp, D, 2 * M, rtol, t, t + max_time, steps)
+    if verify and st == OK:
+        c2, st, change, t, steps, u = _settle(u, F, w, mu, wp, D, 2 * M, rtol, t, t + max_time, steps)
         # on the probe and suppressor components (n = 0, 1): higher harmonics, being faster, carry larger
         # relative discretisation errors, and harmonic balance is the tool for them
         step_change = 0.0
@@ -282,52 +279,74 @@ def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, min_steps, verify):
             if n <= K1 and n <= K2 and abs(c2[K2 + n]) > 0:
                 step_change = max(step_change, abs(c2[K2 + n] - c[K1 + n]) / abs(c2[K2 + n]))
         c = c2
-    return c, ok, change, t, steps, step_change
+        if st == OK and step_change > rtol:
+            st = VERIFY_FAILED
+    return c, st, change, t, steps, step_change
 
 
-@njit(cache=True)
-def _td_chain_point(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, min_steps, verify, coef, conv, change, sim_t,
-                    steps, step_change):
-    # one stimulus, oscillator by oscillator (kept out of the prange body: numba hoists allocations)
-    F = np.zeros(3, dtype=np.complex128)
-    F[1] = f
-    F[2] = g
-    K_out = (coef.shape[1] - 1) // 2
-    for j in range(cf.size):
-        c, ok, ch, t, st, sc = td_oscillator(F, cf[j], mu[j], wp, D, rtol, c_h, max_time, min_steps, verify)
-        Kc = (c.size - 1) // 2
-        for i in range(c.size):
-            n = i - Kc
-            if -K_out <= n <= K_out:
-                coef[j, n + K_out] = c[i]
-        conv[j] = ok
-        change[j] = ch
-        sim_t[j] = t
-        steps[j] = st
-        step_change[j] = sc
-        k = trimmed_k(c, 0, 1e-16)  # drop harmonics below rounding before building the next forcing table
-        F = kappa * c[Kc - k : Kc + k + 1]
+@njit(cache=True, nogil=True)
+def td_batch(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps, verify):
+    """Two-tone steady states of a batch (arrays ``wp, D, f, g`` of shape (B,)), oscillator by oscillator,
+    each driven by the converged periodic output of the one before.
 
-
-@njit(cache=True, parallel=True)
-def td_two_tone(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps, verify):
-    """Batched two-tone steady states (arrays ``wp, D, f, g`` of shape (B,)), oscillator by oscillator.
-
-    Returns coefficients (B, N, 2 K_out + 1) in the probe frame, converged (B, N), change (B, N),
-    simulated time (B, N), steps (B, N) and the half-step change (B, N; NaN unless ``verify``).
+    Returns coefficients (B, N, 2 K_out + 1) in the probe frame, status (B, N), change (B, N), simulated time
+    (B, N), steps (B, N), the half-step change (B, N; NaN unless ``verify``), harmonics resolved (B, N) and the
+    Floquet bound (B, N) of the coefficients found.
     """
     B = f.size
     N = cf.size
     coef = np.zeros((B, N, 2 * K_out + 1), dtype=np.complex128)
-    conv = np.zeros((B, N), dtype=np.bool_)
+    status = np.zeros((B, N), dtype=np.int64)
     change = np.zeros((B, N))
     sim_t = np.zeros((B, N))
     steps = np.zeros((B, N), dtype=np.int64)
     step_change = np.zeros((B, N))
-    for b in prange(B):
-        _td_chain_point(cf, mu, kappa, wp[b], D[b], f[b], g[b], rtol, c_h, max_time, min_steps, verify,
-                        coef[b], conv[b], change[b], sim_t[b], steps[b], step_change[b])
-    return coef, conv, change, sim_t, steps, step_change
+    k_res = np.zeros((B, N), dtype=np.int64)
+    floq = np.zeros((B, N))
+    for b in range(B):
+        F = np.zeros(3, dtype=np.complex128)
+        F[1] = f[b]
+        F[2] = g[b]
+        upstream_ok = True
+        for j in range(N):
+            c, st, ch, t, stp, sc = td_oscillator(F, cf[j], mu[j], wp[b], D[b], rtol, c_h, max_time, min_steps,
+                                                  verify)
+            Kc = (c.size - 1) // 2
+            for i in range(c.size):
+                n = i - Kc
+                if -K_out <= n <= K_out:
+                    coef[b, j, n + K_out] = c[i]
+            if st == OK and not upstream_ok:
+                st = INPUT_NOT_CONVERGED
+            if st != OK:
+                upstream_ok = False
+            status[b, j] = st
+            change[b, j] = ch
+            sim_t[b, j] = t
+            steps[b, j] = stp
+            step_change[b, j] = sc
+            k_res[b, j] = Kc
+            floq[b, j] = floquet_bound(c, cf[j], mu[j])
+            k = trimmed_k(c, 0, 1e-16)  # drop harmonics below rounding before building the next forcing table
+            F = np.empty(2 * k + 1, dtype=np.complex128)
+            for i in range(2 * k + 1):
+                F[i] = kappa * c[Kc - k + i]
+    return coef, status, change, sim_t, steps, step_change, k_res, floq
+
+
+def td_two_tone(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps, verify, progress=None):
+    """:func:`td_batch` over chunks of points on one thread per core (the kernel releases the GIL); same
+    returns. ``progress(done, total)`` is called as chunks finish (points done)."""
+    B = f.size
+    chunk = max(1, min(16, B // (4 * (os.cpu_count() or 1))))
+    slices = [slice(s, min(s + chunk, B)) for s in range(0, B, chunk)]
+
+    def run(sl):
+        return td_batch(cf, mu, kappa, wp[sl], D[sl], f[sl], g[sl], rtol, c_h, max_time, K_out, min_steps, verify)
+
+    report = None if progress is None else (lambda done, total: progress(min(done * chunk, B), B))
+    parts = threaded(run, slices, report)
+    return tuple(np.concatenate([p[m] for p in parts]) for m in range(len(parts[0])))
 
 
 def step_size_constant(rtol: float) -> float:
@@ -364,7 +383,9 @@ def demodulate(samples: np.ndarray, times: np.ndarray, nu: np.ndarray) -> np.nda
 
 __all__ = [
     "integrate_chain",
+    "lawson_rk4",
     "td_two_tone",
+    "td_batch",
     "td_oscillator",
     "step_size_constant",
     "chain_step",

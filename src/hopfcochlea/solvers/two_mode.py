@@ -1,10 +1,11 @@
-"""Exact solution of the two-mode amplitude equations (paper Eqs. 7-8, 12-18; see ``theory``):
+"""Exact solution of the two-mode amplitude equations (paper Eqs. 6-7, 15-16, 18-19; see ``theory``):
 
     X [ (p + X + 2Y)^2 + d_p^2 ] = f^2,     Y [ (p + Y + 2X)^2 + d_s^2 ] = g^2,     p = -mu >= 0,
 
 for X = A^2, Y = B^2. For fixed Y, X(Y) is the unique root of a cubic (``cubic``); G(Y) = Y[(p + Y + 2X(Y))^2
 + d_s^2] - g^2 is then scanned on [0, g^(2/3)] (Y^3 <= g^2), and every sign change refined by bisection to
-the last bit, so multiple solutions are found and counted.
+the last bit, so multiple solutions are found and counted. A failure (a cubic root that did not converge, or
+non-finite input) is reported as zero solutions with NaN amplitudes, never as a value.
 """
 
 from __future__ import annotations
@@ -17,9 +18,9 @@ from .cubic import cubic_root_scalar
 
 @njit(cache=True)
 def _g(y, f2, g2, p, dp2, ds2):
-    x = cubic_root_scalar(p + 2.0 * y, dp2, f2)
+    x, ok = cubic_root_scalar(p + 2.0 * y, dp2, f2)
     q = p + y + 2.0 * x
-    return y * (q * q + ds2) - g2
+    return y * (q * q + ds2) - g2 if ok else np.nan
 
 
 @njit(cache=True)
@@ -29,6 +30,8 @@ def _bisect(a, b, ga, f2, g2, p, dp2, ds2):
         if m <= a or m >= b:
             break
         gm = _g(m, f2, g2, p, dp2, ds2)
+        if not np.isfinite(gm):
+            return np.nan
         if gm == 0.0:
             return m
         if (gm < 0.0) == (ga < 0.0):
@@ -40,11 +43,15 @@ def _bisect(a, b, ga, f2, g2, p, dp2, ds2):
 
 @njit(cache=True)
 def two_mode_scalar(f, g, dp, ds, mu, n_grid=160):
-    """(A^2, B^2, number of solutions) for one oscillator; the lowest-B solution is returned."""
+    """(A^2, B^2, number of solutions) for one oscillator; the lowest-B solution is returned.
+    A failure returns (nan, nan, 0)."""
     p = -mu
     f2, g2, dp2, ds2 = f * f, g * g, dp * dp, ds * ds
     if g2 == 0.0:
-        return cubic_root_scalar(p, dp2, f2), 0.0, 1
+        x, ok = cubic_root_scalar(p, dp2, f2)
+        return (x, 0.0, 1) if ok else (np.nan, np.nan, 0)
+    if not np.isfinite(g2):
+        return np.nan, np.nan, 0
     hi = g2 ** (1.0 / 3.0)
     lo = hi * 1e-14
     prev_y = 0.0
@@ -54,15 +61,21 @@ def two_mode_scalar(f, g, dp, ds, mu, n_grid=160):
     for i in range(n_grid + 1):
         y = lo * (hi / lo) ** (i / n_grid)
         gy = _g(y, f2, g2, p, dp2, ds2)
+        if not np.isfinite(gy):
+            return np.nan, np.nan, 0
         if (gy >= 0.0) != (prev_g >= 0.0):
             root = _bisect(prev_y, y, prev_g, f2, g2, p, dp2, ds2)
+            if not np.isfinite(root):
+                return np.nan, np.nan, 0
             if found == 0:
                 y_first = root
             found += 1
         prev_y, prev_g = y, gy
-    if found == 0:
-        found = 1
-    return cubic_root_scalar(p + 2.0 * y_first, dp2, f2), y_first, found
+    # G(0) = -g^2 < 0 <= G(g^(2/3)): a sign change always exists, so none found means the scan failed
+    x, ok = cubic_root_scalar(p + 2.0 * y_first, dp2, f2)
+    if found == 0 or not ok:
+        return np.nan, np.nan, 0
+    return x, y_first, found
 
 
 @njit(cache=True)

@@ -1,0 +1,130 @@
+"""Options shared by the commands of the command line, declared once (docs: README "Command line").
+
+``model_options`` adds the model options (``--n --mu --cf1 | --cf1-hz --gamma --coupling --probe-oscillator``) to
+a command and hands it a :class:`ModelOptions`; ``parse_range`` reads every level or ratio range the same way.
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+import typing
+from dataclasses import asdict, dataclass
+from enum import StrEnum
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from .errors import InputError
+from .model import Cochlea
+from .units import hz_to_rad_s
+
+#: The paper's CF of oscillator 1 (Sec. II), rad/s.
+PAPER_CF1_RAD_S = 1e5
+
+
+class Method(StrEnum):
+    auto = "auto"
+    hb = "hb"
+    time = "time"
+
+
+METHOD_OPT = Annotated[Method, typer.Option("--method", case_sensitive=False,
+                                            help="solver: auto (harmonic balance for <= 2 tones), hb, time")]
+JSON_OPT = Annotated[bool, typer.Option("--json", is_flag=True, help="print one JSON object instead of a table")]
+
+
+@dataclass(frozen=True)
+class ModelOptions:
+    """The geometric chain of the paper (Sec. II) with every parameter open."""
+
+    n: int = 10
+    mu: float = -0.05
+    cf1: float | None = None
+    cf1_hz: float | None = None
+    gamma: float = 2.0
+    coupling: float = 1.0
+    probe_oscillator: int = 5
+
+    def cochlea(self) -> Cochlea:
+        if self.cf1 is not None and self.cf1_hz is not None:
+            raise InputError("--cf1 and --cf1-hz: give one of them")
+        cf1 = float(hz_to_rad_s(self.cf1_hz)) if self.cf1_hz is not None else (
+            PAPER_CF1_RAD_S if self.cf1 is None else self.cf1)
+        try:
+            cochlea = Cochlea.geometric(self.n, cf1, self.gamma, self.mu, self.coupling)
+        except InputError as exc:  # name the option, not the Python argument
+            name = str(exc).split(":")[0]
+            option = {"cf1_rad_s": "--cf1/--cf1-hz", "n": "--n", "gamma": "--gamma", "mu": "--mu",
+                      "coupling": "--coupling"}.get(name, name)
+            raise InputError(f"{option}:{str(exc).split(':', 1)[1]}") from None
+        if not 1 <= self.probe_oscillator <= cochlea.n:
+            raise InputError(f"--probe-oscillator: need 1..{cochlea.n} (--n), got {self.probe_oscillator}")
+        return cochlea
+
+    def record(self) -> dict:
+        return {k: v for k, v in asdict(self).items() if v is not None}
+
+
+_MODEL_PARAMS = [
+    inspect.Parameter("n", inspect.Parameter.KEYWORD_ONLY, default=10,
+                      annotation=Annotated[int, typer.Option("--n", help="number of oscillators N")]),
+    inspect.Parameter("mu", inspect.Parameter.KEYWORD_ONLY, default=-0.05,
+                      annotation=Annotated[float, typer.Option("--mu",
+                                                               help="bifurcation parameter mu (< 0: quiescent)")]),
+    inspect.Parameter("cf1", inspect.Parameter.KEYWORD_ONLY, default=None,
+                      annotation=Annotated[float | None, typer.Option("--cf1", help="CF of oscillator 1, rad/s "
+                                                                      "[default: 1e5]")]),
+    inspect.Parameter("cf1_hz", inspect.Parameter.KEYWORD_ONLY, default=None,
+                      annotation=Annotated[float | None, typer.Option("--cf1-hz", help="CF of oscillator 1, Hz")]),
+    inspect.Parameter("gamma", inspect.Parameter.KEYWORD_ONLY, default=2.0,
+                      annotation=Annotated[float, typer.Option("--gamma", help="CF ratio of neighbours, "
+                                                               "w_j = w_1 gamma^-(j-1)")]),
+    inspect.Parameter("coupling", inspect.Parameter.KEYWORD_ONLY, default=1.0,
+                      annotation=Annotated[float, typer.Option("--coupling", help="feed-forward gain kappa")]),
+    inspect.Parameter("probe_oscillator", inspect.Parameter.KEYWORD_ONLY, default=5,
+                      annotation=Annotated[int, typer.Option("--probe-oscillator",
+                                                             help="oscillator whose CF is the probe (1-based)")]),
+]
+
+
+def model_options(command):
+    """Decorator: the command receives ``model: ModelOptions`` built from the shared model options."""
+    sig = inspect.signature(command)
+    hints = typing.get_type_hints(command, include_extras=True)  # resolve in the command's own module
+    own = [p.replace(annotation=hints.get(name, p.annotation)) for name, p in sig.parameters.items()
+           if name != "model"]
+
+    @functools.wraps(command)
+    def wrapper(**kwargs):
+        model = ModelOptions(**{p.name: kwargs.pop(p.name) for p in _MODEL_PARAMS})
+        return command(model=model, **kwargs)
+
+    wrapper.__signature__ = sig.replace(parameters=own + _MODEL_PARAMS)
+    wrapper.__annotations__ = {p.name: p.annotation for p in own + _MODEL_PARAMS}
+    del wrapper.__wrapped__  # typer must see the new signature, not the wrapped one
+    return wrapper
+
+
+def parse_range(text: str, option: str, max_count: int = 100000) -> np.ndarray:
+    """``START:STOP:STEP`` (STOP included), ``START:STOP`` (step 1) or one number; errors name ``option``."""
+    parts = str(text).split(":")
+    if len(parts) not in (1, 2, 3):
+        raise InputError(f"{option}: need START:STOP:STEP, START:STOP or one number, got {text!r}")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise InputError(f"{option}: START:STOP:STEP must be numbers, got {text!r}") from None
+    if not all(np.isfinite(values)):
+        raise InputError(f"{option}: values must be finite, got {text!r}")
+    if len(values) == 1:
+        return np.array(values)
+    start, stop = values[:2]
+    step = values[2] if len(values) == 3 else 1.0
+    if step <= 0 or stop < start:
+        raise InputError(f"{option}: need STEP > 0 and STOP >= START, got {text!r}")
+    n = int(np.floor((stop - start) / step + 1e-9)) + 1
+    if n > max_count:
+        raise InputError(f"{option}: {n} values is too many (at most {max_count})")
+    return start + step * np.arange(n)
