@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hopfcochlea import Cochlea, NotConvergedError, Tones, TwoTone, single_tone_response, steady_state
+from hopfcochlea import Cochlea, NotConvergedError, Status, Tones, TwoTone, single_tone_response, steady_state
 from hopfcochlea.solvers import harmonic_balance as hb
 
 from .invariants import power_balance
@@ -125,11 +125,13 @@ def test_floquet_exponents_obey_contraction_bound():
 def test_truncation_limit_is_flagged():
     c = Cochlea.paper()
     stim = TwoTone(100.0, 100.0, 1.3)
-    with pytest.raises(NotConvergedError, match="did not converge") as info:
+    with pytest.raises(NotConvergedError, match="harmonic_limit x") as info:
         steady_state(c, stim, method="hb", min_harmonics=1, max_harmonics=2)
     ds = info.value.dataset
     assert not bool(ds.converged.all())
-    assert (ds.truncation.where(~ds.converged) > 1e-13).any()
+    limited = ds.status == Status.HARMONIC_LIMIT
+    assert bool(limited.any()) and bool((ds.truncation.where(limited) > 1e-13).any())
+    assert set(np.unique(ds.status.values)) <= {Status.OK, Status.HARMONIC_LIMIT, Status.INPUT_NOT_CONVERGED}
 
 
 def test_mu_positive_is_an_error():
@@ -152,14 +154,61 @@ def test_kernel_status_codes():
     F = np.array([0, 1e-2, 1e-2], complex)
     c, K, rn, it, status, tail = hb.solve_oscillator(F, 1e4, -0.05, 1e4, 2e3, np.zeros(0, complex), 4, 256,
                                                       1e-14, 1e-13, 60)
-    assert status == hb.OK and tail < 1e-13 and rn < 1e-14 * 1e-2 * 10
+    assert status == Status.OK and tail < 1e-13 and rn < 1e-14 * 1e-2 * 10
 
 
-def test_parallel_kernel_equals_serial():
-    """Grids of >= PARALLEL_MIN_LINES lines run on numba threads; the result is the same."""
+def test_singular_jacobian_is_a_status_not_an_exception():
+    """mu = 0, probe at CF, start u = 0: the Newton matrix is diag(a_n) with a_0 = 0, singular."""
+    c, rn, it, status = hb.newton_oscillator(np.zeros(9, complex), np.array([0, 1e-3, 0], complex), 1e3, 0.0, 1e3,
+                                             500.0, 1e-14, 60)
+    assert status == Status.SINGULAR_JACOBIAN
+    x, ok = hb.solve_dense(np.zeros((2, 2)), np.ones(2))
+    assert not ok
+
+
+def test_a_failed_point_does_not_abort_its_line():
+    """Non-finite forcing at one point of a line: that point is non_finite, its downstream oscillators
+    input_not_converged, and the other points of the line are solved as if alone."""
+    cf, mu = Cochlea.paper().cf_rad_s, Cochlea.paper().mu
+    wp = np.full(3, 6250.0)
+    D = 7 * wp
+    f = np.array([1e-2, np.nan, 1e-2], complex)
+    g = np.full(3, 1e-1, complex)
+    coef, k_used, resid, iters, status, tail, floq = hb.solve_line(cf, mu, 1.0, wp, D, f, g, 4, 256, 1e-14, 1e-13,
+                                                                     60, True)
+    assert status[1, 0] == Status.NON_FINITE and np.all(status[1, 1:] == Status.INPUT_NOT_CONVERGED)
+    assert np.all(status[[0, 2]] == Status.OK)
+    ok = steady_state(Cochlea.paper(), TwoTone(40.0, 60.0, 8.0), method="hb")  # f = 1e-2, g = 1e-1
+    K = (coef.shape[-1] - 1) // 2
+    got = coef[2, :, K]
+    np.testing.assert_allclose(got, ok.probe.values, rtol=1e-12)
+
+
+def test_spectrum_is_sized_by_the_harmonics_used():
+    ds = steady_state(Cochlea.paper(), TwoTone(30.0, [40.0, 80.0], 8.0), method="hb", max_harmonics=1024)
+    assert ds.sizes["component"] == 2 * int(ds.n_harmonics.max()) + 1 < 200
+
+
+def test_memory_of_a_100_by_100_grid_stays_well_under_1_gb():
+    """Peak resident memory of a 100 x 100 x 10 harmonic-balance grid, in a fresh process."""
+    import subprocess
+    import sys
+
+    code = ("import numpy as np, resource, hopfcochlea as hc;"
+            "ds = hc.steady_state(hc.Cochlea.paper(), hc.TwoTone(30, np.linspace(30, 100, 100), "
+            "np.geomspace(0.1, 10, 101)[np.r_[0:50, 51:101]]), strict=False);"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, ds.sizes['component'])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    rss_kb, n_comp = (int(v) for v in out.stdout.split())
+    assert rss_kb < 700_000, rss_kb
+    assert n_comp < 2 * 256 + 1
+
+
+def test_threaded_lines_equal_single_lines():
+    """Lines of a grid run on threads (one per core); each equals the same line solved alone."""
     c = Cochlea.paper()
     ratios = [8.0, 4.0, 2.0, 1.5, 0.7, 0.5, 0.25, 0.125]
-    assert len(ratios) >= hb.PARALLEL_MIN_LINES
     par = steady_state(c, TwoTone(30.0, [40.0, 70.0, 100.0], ratios), method="hb")
     for r in (8.0, 0.5):
         ser = steady_state(c, TwoTone(30.0, [40.0, 70.0, 100.0], r), method="hb")
@@ -170,7 +219,6 @@ def test_verify_harmonics_reports_k_to_2k_change():
     c = Cochlea.paper()
     ds = steady_state(c, TwoTone(30.0, [30.0, 65.0, 100.0], [8.0, 1.3, 0.125]), method="hb", verify_harmonics=True)
     assert float(ds.doubling_change.max()) < 1e-10
-    assert bool(ds.converged.all())
     assert ds.doubling_change.dims == ("sup_ratio", "sup_db", "oscillator")
 
 

@@ -25,8 +25,14 @@ def test_paper_chain():
     assert c.cf_rad_s[4] == 6250.0
     np.testing.assert_array_equal(c.mu, -0.05)
     assert c.coupling == 1.0
-    assert c == Cochlea.geometric(10, 1e5, 2.0, -0.05)
-    assert hash(c) == hash(Cochlea.paper())
+    np.testing.assert_allclose(c.cf_hz[4], 994.7184, atol=1e-4)
+
+
+def test_equality_and_hash_follow_the_values():
+    a = Cochlea(cf_rad_s=[2e3, 1e3], mu=-0.05)
+    b = Cochlea(cf_rad_s=np.array([2000.0, 1000.0]), mu=[-0.05, -0.05])
+    assert a == b and hash(a) == hash(b)
+    assert a != Cochlea(cf_rad_s=[2e3, 1e3], mu=[-0.05, -0.06]) and a != Cochlea(cf_rad_s=[2e3, 1e3], coupling=0.9)
 
 
 @pytest.mark.parametrize(
@@ -69,7 +75,10 @@ def test_two_tone_validation_and_grid():
     assert st.array_dims() == ("sup_ratio", "sup_db")
     r, f, g = st.grid()
     assert r.shape == (6,)
-    np.testing.assert_allclose(np.abs(g[:3]), db_spl_to_amplitude([40, 50, 60]))
+    np.testing.assert_allclose(np.abs(g[:3]), [1e-2, 0.0316227766016838, 0.1], rtol=1e-14)
+    assert np.abs(TwoTone(30, -np.inf, 8).grid()[2]).item() == 0.0  # -inf dB SPL: no suppressor
+    with pytest.raises(ValueError, match="probe_db"):
+        TwoTone(-np.inf, 60, 2.0)
     with pytest.raises(ValueError, match="probe_oscillator"):
         st.probe_frequency(Cochlea.geometric(3, 1e5, 2.0))
 
@@ -88,3 +97,17 @@ def test_hz_constructors():
     np.testing.assert_allclose(c.cf_rad_s, 2 * np.pi * np.array([1000.0, 500.0]))
     t = Tones.from_hz([994.7184], level_db=[30.0])
     assert t.freq_rad_s[0] == pytest.approx(6250.0, rel=1e-7)
+    s = TwoTone.from_hz(30, 60, 8, probe_hz=994.7184)
+    assert s.probe_rad_s == pytest.approx(6250.0, rel=1e-7)
+    with pytest.raises(ValueError, match="probe_hz"):
+        TwoTone.from_hz(30, 60, 8, probe_hz=-1.0)
+
+
+def test_rising_cfs_warn_that_the_chain_runs_base_to_apex():
+    with pytest.warns(UserWarning, match="base"):
+        Cochlea.from_hz(np.geomspace(100, 1e4, 30))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Cochlea.from_hz(np.geomspace(1e4, 100, 30))

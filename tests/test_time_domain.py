@@ -1,9 +1,20 @@
 """The compiled time-domain engine against exact solutions and harmonic balance."""
 
+import re
+
 import numpy as np
 import pytest
 
-from hopfcochlea import Cochlea, NotConvergedError, Tones, TwoTone, single_tone_response, steady_state
+from hopfcochlea import (
+    Cochlea,
+    InputError,
+    NotConvergedError,
+    Status,
+    Tones,
+    TwoTone,
+    single_tone_response,
+    steady_state,
+)
 from hopfcochlea.solvers import time_domain as td
 from hopfcochlea.solvers.single_tone import single_tone_cascade
 from hopfcochlea.units import db_spl_to_amplitude
@@ -87,10 +98,20 @@ def test_not_converged_is_reported():
     with pytest.raises(NotConvergedError) as info:
         steady_state(c, TwoTone(0.0, 0.0, 2.0, probe_rad_s=1e3), method="time", max_time_s=0.01)
     ds = info.value.dataset
-    assert not bool(ds.converged.all())
-    assert np.all(np.isfinite(ds.probe_amplitude.values))
+    assert not bool(ds.converged.all()) and ds.status.values.item() == Status.TIME_BUDGET
+    assert np.all(np.isfinite(ds.probe_amplitude.values))  # what was computed is kept, flagged
     ds2 = steady_state(c, TwoTone(0.0, 0.0, 2.0, probe_rad_s=1e3), method="time", max_time_s=0.01, strict=False)
-    assert "did not converge" in ds2.attrs["problems"]
+    assert "time_budget x1" in ds2.attrs["problems"]
+
+
+def test_beat_period_beyond_the_budget_is_not_integrated(paper):
+    """r = 1 + 1e-7: the beat period 2 pi / |w_s - w_p| = 1e4 s exceeds the 30 s budget; no number is made up."""
+    ds = steady_state(paper, TwoTone(30.0, 60.0, 1.0000001), method="time", strict=False)
+    assert bool((ds.status == Status.TIME_BUDGET).all()) and bool(ds.probe_amplitude.isnull().all())
+    assert "beat period" in ds.attrs["problems"] and "method='hb'" in ds.attrs["problems"]
+    assert int(ds.n_steps.max()) == 0
+    hb = steady_state(paper, TwoTone(30.0, 60.0, 1.0000001), method="hb")  # harmonic balance has no such limit
+    assert bool(hb.converged.all())
 
 
 def test_self_oscillation_rejected(paper):
@@ -116,7 +137,7 @@ def test_chain_integrator_carries_state_across_chunks():
 
 
 def test_time_domain_invariants():
-    """Phase covariance and power balance (DESIGN Sec. 5) hold for the time-domain spectra to its tolerance."""
+    """Phase covariance and power balance (docs/numerics.md Sec. 5) hold for the time-domain spectra."""
     c = Cochlea.geometric(5, 5e4, 2.0, mu=-0.08)
     kw = {"probe_rad_s": 1.25e4}
     base = steady_state(c, TwoTone(50.0, 80.0, 2.7, **kw), method="time", rtol=1e-7)
@@ -164,7 +185,57 @@ def test_verify_step_estimates_the_discretisation_error(paper):
 
 
 def test_bad_solver_arguments(paper):
-    for kwargs, field in (({"max_time_s": 0.0}, "max_time_s"), ({"rtol": 0.5}, "rtol"), ({"method": "rk4"}, "method"),
-                          ({"stability": "maybe"}, "stability"), ({"max_harmonics": 2000}, "harmonics")):
-        with pytest.raises(ValueError, match=field):
+    for kwargs, field in (({"max_time_s": 0.0, "method": "time"}, "max_time_s"), ({"rtol": 0.5}, "rtol"),
+                          ({"method": "rk4"}, "method"), ({"stability": "maybe"}, "stability"),
+                          ({"max_harmonics": 2000}, "harmonics")):
+        with pytest.raises(InputError, match=field):
             steady_state(paper, TwoTone(30, 60, 8), **kwargs)
+
+
+@pytest.mark.parametrize(("stim", "kwargs", "option"), [
+    ("two", {"method": "hb", "verify_step": True}, "verify_step"),
+    ("two", {"method": "hb", "max_time_s": 5.0}, "max_time_s"),
+    ("two", {"method": "time", "verify_harmonics": True}, "verify_harmonics"),
+    ("two", {"method": "time", "stability": "hill"}, "stability='hill'"),
+    ("two", {"method": "time", "max_harmonics": 64}, "max_harmonics"),
+    ("three", {"method": "time", "verify_harmonics": True}, "verify_harmonics"),
+    ("three", {"method": "auto", "verify_step": True}, "verify_step"),
+    ("three", {"stability": "hill"}, "stability='hill'"),
+    ("three", {"min_harmonics": 8}, "min_harmonics"),
+])
+def test_options_that_do_not_apply_are_errors(paper, stim, kwargs, option):
+    s = TwoTone(30, 60, 8) if stim == "two" else Tones([6250.0, 12500.0, 20000.0], level_db=40.0)
+    with pytest.raises(InputError, match=re.escape(option) + ": does not apply to"):
+        steady_state(paper, s, **kwargs)
+
+
+def test_method_is_case_insensitive(paper):
+    assert steady_state(paper, TwoTone(30, 60, 8), method="HB").attrs["method"] == "hb"
+
+
+def test_three_tones_against_solve_ivp():
+    """A genuine three-tone case on a two-oscillator chain: the whole-chain engine's demodulated amplitudes
+    against scipy's DOP853 (rtol 1e-10) integrated to steady state and demodulated with the same window."""
+    from scipy.integrate import solve_ivp
+
+    c = Cochlea(cf_rad_s=[2.0e3, 1.0e3], mu=-0.2)
+    w = np.array([1.0e3, 1.3e3, 1.75e3])
+    a = db_spl_to_amplitude(np.array([70.0, 75.0, 72.0]))
+    ds = steady_state(c, Tones(w, amplitude=a), method="time", rtol=1e-7)
+    assert bool(ds.converged.all()) and bool(ds.stable.all())
+
+    def rhs(t, y):
+        z = y[:2] + 1j * y[2:]
+        forcing = np.array([np.sum(a * np.exp(1j * w * t)), z[0]])
+        dz = c.cf_rad_s * ((c.mu + 1j) * z - np.abs(z) ** 2 * z + forcing)
+        return np.concatenate([dz.real, dz.imag])
+
+    T = 2 * np.pi / 50.0  # every tone difference is a multiple of 50 rad/s: T is a common period
+    t_end = 0.2 + 4 * T  # decay rate >= |mu| w_2 = 200 1/s: transients below 1e-17 by then
+    n = 4096
+    t_eval = t_end - 4 * T + 4 * T * np.arange(n) / n
+    sol = solve_ivp(rhs, (0.0, t_end), np.zeros(4), method="DOP853", rtol=1e-10, atol=1e-14, t_eval=t_eval)
+    z = sol.y[:2] + 1j * sol.y[2:]
+    ref = np.array([[np.mean(zj * np.exp(-1j * wk * t_eval)) for zj in z] for wk in w])  # exact over 4 periods
+    got = ds.response.values
+    assert np.max(np.abs(got - ref) / np.abs(ref)) < 1e-5

@@ -20,7 +20,7 @@ from ._version import __version__
 from .cli_options import JSON_OPT, METHOD_OPT, Method, ModelOptions, model_options, parse_range
 from .errors import InputError, NotConvergedError
 
-app = typer.Typer(add_completion=False, pretty_exceptions_enable=False, no_args_is_help=True,
+app = typer.Typer(add_completion=False, pretty_exceptions_enable=False, rich_markup_mode=None,
                   help="Feed-forward Hopf cochlea (Ouchi & Nakao): steady states, theory, the paper's figures.")
 
 EXIT_INTERNAL = 1
@@ -43,7 +43,7 @@ def _version(value: bool) -> None:
 
 
 @app.callback()
-def _root(version: Annotated[bool, typer.Option("--version", is_flag=True, callback=_version, is_eager=True,
+def _root(version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
                                                 help="print the version and exit")] = False) -> None:
     """Feed-forward Hopf cochlea (Ouchi & Nakao): steady states, theory, the paper's figures."""
 
@@ -117,8 +117,7 @@ def steady(
     else:
         _steady_table(ds, model.probe_oscillator, sup_ratio, nan)
     if not ok.all():
-        raise CliError(ds.attrs["problems"] + ("; try --method hb" if ds.attrs["method"] == "time" else ""),
-                       EXIT_NOT_CONVERGED)
+        raise CliError(ds.attrs["problems"], EXIT_NOT_CONVERGED)
 
 
 def _steady_table(ds, j: int, sup_ratio: float, nan) -> None:
@@ -291,8 +290,6 @@ def _one_line(exc: BaseException) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point: run the app, turn every expected failure into one stderr line and an exit code."""
-    import click
-
     code = 0
     try:
         app(args=argv, prog_name="hopfcochlea", standalone_mode=False)
@@ -310,11 +307,13 @@ def main(argv: list[str] | None = None) -> None:
     except InputError as exc:
         print(f"hopfcochlea: error: {_one_line(exc)}", file=sys.stderr)
         code = EXIT_USAGE
-    except click.ClickException as exc:  # usage errors: unknown option, bad type, bad choice
-        lines = str(exc.format_message()).strip().splitlines() or [type(exc).__name__]
-        print(f"hopfcochlea: error: {lines[0]}", file=sys.stderr)
-        code = EXIT_USAGE
     except Exception as exc:
+        if hasattr(exc, "format_message") and hasattr(exc, "exit_code"):
+            # click's usage errors: unknown option, bad type, bad choice, missing command (typer vendors click,
+            # so match by interface, not by class)
+            lines = str(exc.format_message()).strip().splitlines() or [type(exc).__name__]
+            print(f"hopfcochlea: error: {lines[0]}", file=sys.stderr)
+            sys.exit(EXIT_USAGE)
         if os.environ.get("HOPFCOCHLEA_DEBUG"):
             raise
         print(f"hopfcochlea: internal error: {type(exc).__name__}: {_one_line(exc)} "

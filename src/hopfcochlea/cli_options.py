@@ -32,7 +32,7 @@ class Method(StrEnum):
 
 METHOD_OPT = Annotated[Method, typer.Option("--method", case_sensitive=False,
                                             help="solver: auto (harmonic balance for <= 2 tones), hb, time")]
-JSON_OPT = Annotated[bool, typer.Option("--json", is_flag=True, help="print one JSON object instead of a table")]
+JSON_OPT = Annotated[bool, typer.Option("--json", help="print one JSON object instead of a table")]
 
 
 @dataclass(frozen=True)

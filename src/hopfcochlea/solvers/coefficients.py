@@ -30,9 +30,12 @@ def pad(x, K):
 
 @njit(cache=True, nogil=True)
 def norm_inf(x):
+    """max |x_i|; NaN if any element is NaN (so that a NaN residual never passes a tolerance test)."""
     m = 0.0
     for v in x:
         av = abs(v)
+        if av != av:
+            return np.nan
         if av > m:
             m = av
     return m

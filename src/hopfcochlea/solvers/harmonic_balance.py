@@ -134,6 +134,8 @@ def newton_oscillator(c0, F, w, mu, wp, D, tol, max_iter):
     R, P, S, _ = _residual(c, a, Fp, K)
     rn = norm_inf(R)
     scale = max(norm_inf(Fp), 1e-300)
+    if not np.isfinite(scale):
+        return c, np.nan, 0, NON_FINITE
     n2 = 2 * K + 1
     rhs = np.empty(2 * n2)
     dc = np.empty(n2, dtype=np.complex128)
@@ -247,6 +249,8 @@ def solve_oscillator(F, w, mu, wp, D, c_start, K_min, K_max, tol, tol_k, max_ite
         if st != OK and c_start.size > 0:
             # continuation start failed: retry from the mean-field guess
             guess, good = mean_field_guess(F, K, w, mu, wp, D)
+            if not good:
+                return c_new, K, rn, total_it, NON_FINITE, np.inf
             c_new, rn, it, st = newton_oscillator(guess, F, w, mu, wp, D, tol, max_iter)
             total_it += it
         if st != OK:

@@ -257,7 +257,7 @@ def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, min_steps, verify):
     A beat period ``2 pi / |D|`` longer than ``max_time`` is not integrated at all (status time_budget).
     Returns (c over the resolved harmonics, status, last change, simulated time, steps, step_change).
     """
-    empty = np.zeros(1, dtype=np.complex128)
+    empty = np.full(1, np.nan + 0j)  # nothing was integrated: no value to report
     if TWO_PI / abs(D) > max_time:
         return empty, TIME_BUDGET, np.inf, 0.0, 0, np.nan
     M = step_count(F, w, mu, wp, D, c_h, min_steps)
