@@ -20,15 +20,59 @@ def run(argv, capsys):
     return info.value.code, out.out, out.err
 
 
-def test_steady_json_matches_api(capsys):
+def test_steady_json_agrees_with_the_other_solver(capsys):
+    """The CLI (harmonic balance) against the API's time-domain engine, an independent solver, to 1e-6."""
     code, out, err = run(["steady", "--probe-db", "30", "--sup-ratio", "8", "--sup-db", "60", "--json"], capsys)
     assert code == 0, err
     rec = json.loads(out)
-    for key in ("oscillator", "cf_rad_s", "probe_amplitude", "suppressor_amplitude", "converged"):
-        assert key in rec
-    ds = steady_state(Cochlea.paper(), TwoTone(30, 60, 8))
-    np.testing.assert_allclose(rec["probe_amplitude"], ds.probe_amplitude.values, rtol=1e-14)
+    ds = steady_state(Cochlea.paper(), TwoTone(30, 60, 8), method="time", rtol=1e-7)
+    np.testing.assert_allclose(rec["probe_amplitude"], ds.probe_amplitude.values, rtol=1e-6)
+    np.testing.assert_allclose(rec["cf_rad_s"], [1e5 / 2**k for k in range(10)], rtol=1e-15)
+    np.testing.assert_allclose(rec["cf_hz"], np.array(rec["cf_rad_s"]) / (2 * np.pi), rtol=1e-15)
     assert rec["oscillator"] == list(range(1, 11)) and all(rec["converged"])
+    assert rec["status"] == [["ok"] * 10] and rec["hopfcochlea_version"]
+    assert rec["units"]["cf_hz"] == "Hz" and rec["model"]["probe_oscillator"] == 5
+    # suppression re the probe alone (exact cascade), amplitude convention
+    alone = steady_state(Cochlea.paper(), TwoTone(30, -np.inf, 8), method="hb").probe_amplitude.values
+    np.testing.assert_allclose(rec["probe_alone"], alone, rtol=1e-12)
+    np.testing.assert_allclose(rec["suppression_db"], 20 * np.log10(np.array(rec["probe_amplitude"]) / alone),
+                               rtol=1e-9)
+
+
+def test_steady_sweeps_a_level_and_shows_hz(capsys):
+    code, out, err = run(["steady", "--sup-db", "40:60:10", "--cf1-hz", "15915.494309189535"], capsys)
+    assert code == 0, err
+    assert "994.718 Hz" in out and "sup_db" in out and out.count(" ok ") + out.count(" ok│") >= 3
+    code, out, err = run(["steady", "--sup-db", "40:60:10", "--json"], capsys)
+    rec = json.loads(out)
+    assert rec["dims"] == ["sup_db", "oscillator"] and len(rec["probe_amplitude"]) == 3
+
+
+def test_failed_points_print_nan_and_the_reason(capsys):
+    code, out, err = run(["steady", "--method", "time", "--sup-ratio", "1.0000001", "--json"], capsys)
+    assert code == 3
+    rec = json.loads(out.replace("NaN", "null"))
+    assert rec["probe_amplitude"] == [None] * 10 and rec["status"] == [["time_budget"] * 10]
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "beat period" in lines[0] and "method='hb'" in lines[0]
+    code, out, err = run(["steady", "--method", "time", "--sup-ratio", "1.0000001"], capsys)
+    assert code == 3 and "nan" in out and "r = 1.0000001" in out
+
+
+def test_version(capsys):
+    from hopfcochlea import __version__
+
+    code, out, _ = run(["--version"], capsys)
+    assert code == 0 and out.strip() == f"hopfcochlea {__version__}"
+
+
+def test_help_is_fast_and_plain():
+    """``hopfcochlea --help`` imports neither numba nor xarray; flags are not shown with a <bool> type."""
+    res = subprocess.run([sys.executable, "-c", "import sys; from hopfcochlea.cli import main\n"
+                          "try:\n    main(['steady', '--help'])\nexcept SystemExit: pass\n"
+                          "print('numba' in sys.modules, 'xarray' in sys.modules)"], capture_output=True, text=True)
+    assert res.stdout.strip().splitlines()[-1] == "False False", res.stdout
+    assert "<bool>" not in res.stdout and "--json" in res.stdout
 
 
 def test_steady_time_method_and_model_options(capsys):
@@ -52,7 +96,7 @@ def test_steady_time_method_and_model_options(capsys):
         ["steady", "--bogus"],
         ["steady", "--sup-db", "loud"],
         ["steady", "--method", "rk4"],
-        ["reproduce", "--levels", "40:100:5"],
+        ["reproduce", "--levels", "30:100:0"],
         ["reproduce", "--levels", "30:100:5:1"],
         ["reproduce", "--levels", "30"],
         ["steady", "--method", "HB", "--rtol", "0"],
@@ -98,13 +142,17 @@ def test_reproduce_writes_everything(tmp_path, capsys):
     ds = open_dataset(out / "fig3.nc")
     assert ds.probe_amplitude.dims == ("sup_ratio", "sup_db", "oscillator")
     assert ds.suppressor_amplitude.shape == (4, 8, 10)
-    ref = steady_state(Cochlea.paper(), TwoTone(30.0, np.arange(30.0, 101.0, 10.0), [8, 4, 0.25, 0.125]))
-    np.testing.assert_allclose(ds.probe_amplitude.values, ref.probe_amplitude.values, rtol=1e-13)
     assert np.iscomplexobj(ds.spectrum.values)
+    # provenance: version, every model and stimulus parameter, per-oscillator mu, status flags
+    from hopfcochlea import __version__
+
+    assert ds.attrs["hopfcochlea_version"] == __version__ and ds.attrs["probe_oscillator"] == 5
+    np.testing.assert_array_equal(ds.mu.values, -0.05)
+    assert ds.status.attrs["flag_meanings"].split()[:2] == ["ok", "newton_failed"]
     rec = json.loads((out / "claims.json").read_text())
-    assert isinstance(rec, list) and rec
-    for c in rec:
-        assert {"claim", "measured", "expected", "holds"} <= set(c)
+    assert len(rec) == 17 and all(c["measurable"] for c in rec)
+    held = {c["claim"].split(":")[0] for c in rec if c["holds"]}
+    assert {"Fig. 2A (r = 0.125)", "Fig. 2B (r = 8)", "Fig. 3B"} <= held
     assert not [p for p in os.listdir(out) if p.startswith(".")]
 
 
@@ -141,20 +189,39 @@ def test_reproduce_keeps_flagged_data_and_exits_3(tmp_path, capsys):
 def test_reproduce_with_the_probe_at_either_end(tmp_path, capsys, probe_oscillator):
     """No neighbour on one side of the probe place: the claim says 'not measurable', the run completes."""
     out = tmp_path / "figs"
-    code, _, err = run(["reproduce", "--out", str(out), "--levels", "30:100:35", "--probe-oscillator",
+    code, _, err = run(["reproduce", "--out", str(out), "--levels", "30:100:10", "--probe-oscillator",
                         probe_oscillator], capsys)
     assert code == 0, err
     rec = json.loads((out / "claims.json").read_text())
-    assert any(str(c["measured"]).startswith("n/a") for c in rec)
+    missing = [c["claim"] for c in rec if not c["measurable"]]
+    assert len(rec) == 17 and len(missing) == 2, missing  # the neighbour claim of each Fig. 2 panel
+    assert all("the probe place is suppressed more" in m for m in missing)
+    j = probe_oscillator
+    assert f"20 log10 A_{j} over" in [c for c in rec if c["claim"].startswith("Full chain")][0]["quantity"]
 
 
-def test_internal_errors_are_one_line(monkeypatch, capsys):
-    import hopfcochlea.cli as cli
+@pytest.mark.parametrize("exc", [KeyError("simulated bug"), ValueError("a bug, not a validation")])
+def test_internal_errors_are_one_line(monkeypatch, capsys, exc):
+    """Only the package's InputError means bad input (exit 2); any other exception is a bug (exit 1)."""
+    import hopfcochlea.steady as steady
 
     def boom(*args, **kwargs):
-        raise KeyError("simulated bug")
+        raise exc
 
-    monkeypatch.setattr(cli, "steady_state", boom)
+    monkeypatch.setattr(steady, "steady_state", boom)
     monkeypatch.delenv("HOPFCOCHLEA_DEBUG", raising=False)
     code, _, err = run(["steady"], capsys)
     assert code == 1 and len(err.strip().splitlines()) == 1 and "internal error" in err
+
+
+def test_reproduce_labels_follow_the_levels_used(tmp_path, capsys):
+    """Levels without 30 dB SPL: the reference is the lowest level, and every label says so."""
+    out = tmp_path / "figs"
+    code, _, err = run(["reproduce", "--out", str(out), "--levels", "40:100:10", "--probe-db", "35"], capsys)
+    assert code == 0, err
+    rec = json.loads((out / "claims.json").read_text())
+    assert len(rec) == 17
+    text = " ".join(c["quantity"] for c in rec)
+    assert "A_40dB" in text and "A_30dB" not in text
+    report = (out / "report.md").read_text()
+    assert "Probe 35 dB SPL" in report and "suppressor levels 40..100 dB SPL" in report

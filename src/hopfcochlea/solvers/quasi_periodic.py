@@ -1,4 +1,4 @@
-"""Three or more tones: the quasi-periodic steady state of the whole chain (docs/numerics.md Sec. 4.4).
+"""Three or more tones: the quasi-periodic steady state of the whole chain (docs/numerics.md Sec. 4.6).
 
 With M >= 3 incommensurate tones the response lives on an (M-1)-torus: it is not periodic in any frame, so the
 whole chain is integrated (``time_domain.integrate_chain``, Lawson RK4 in the frame rotating at the mean of the
