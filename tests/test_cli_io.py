@@ -52,7 +52,8 @@ def test_failed_points_print_nan_and_the_reason(capsys):
     code, out, err = run(["steady", "--method", "time", "--sup-ratio", "1.0000001", "--json"], capsys)
     assert code == 3
     rec = json.loads(out.replace("NaN", "null"))
-    assert rec["probe_amplitude"] == [None] * 10 and rec["status"] == [["time_budget"] * 10]
+    assert rec["probe_amplitude"] == [None] * 10
+    assert rec["status"] == [["time_budget"] + ["input_not_converged"] * 9]
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "beat period" in lines[0] and "method='hb'" in lines[0]
     code, out, err = run(["steady", "--method", "time", "--sup-ratio", "1.0000001"], capsys)

@@ -151,37 +151,37 @@ def test_batched_equals_pointwise():
 
 
 def test_kernel_status_codes():
-    F = np.array([0, 1e-2, 1e-2], complex)
-    c, K, rn, it, status, tail = hb.solve_oscillator(F, 1e4, -0.05, 1e4, 2e3, np.zeros(0, complex), 4, 256,
-                                                      1e-14, 1e-13, 60)
-    assert status == Status.OK and tail < 1e-13 and rn < 1e-14 * 1e-2 * 10
+    F = np.array([[0, 1e-2, 1e-2]], complex)
+    c, K, rn, it, status, tail = hb.solve_oscillator(F, 1e4, -0.05, np.array([1e4]), np.array([2e3]), 4, 256)
+    assert status[0] == Status.OK and tail[0] < 1e-15 and rn[0] < 1e-14 * 1e-2 * 10
 
 
 def test_singular_jacobian_is_a_status_not_an_exception():
-    """mu = 0, probe at CF, start u = 0: the Newton matrix is diag(a_n) with a_0 = 0, singular."""
-    c, rn, it, status = hb.newton_oscillator(np.zeros(9, complex), np.array([0, 1e-3, 0], complex), 1e3, 0.0, 1e3,
-                                             500.0, 1e-14, 60)
-    assert status == Status.SINGULAR_JACOBIAN
-    x, ok = hb.solve_dense(np.zeros((2, 2)), np.ones(2))
-    assert not ok
+    """mu = 0, probe at CF, start u = 0: the Newton matrix is diag(a_n) with a_0 = 0, singular; the other point
+    of the same stacked solve is unaffected."""
+    K = 4
+    F = np.zeros((2, 2 * K + 1), complex)
+    F[:, K] = 1e-3
+    a = hb.detuning(K, 1e3, 0.0, np.array([1e3, 1e3]), np.array([500.0, 500.0]))
+    a[1] -= 0.05  # the second point has mu = -0.05: regular
+    c, rn, it, status = hb.newton(np.zeros((2, 2 * K + 1), complex), F, a)
+    assert status[0] == Status.SINGULAR_JACOBIAN and status[1] == Status.OK
 
 
-def test_a_failed_point_does_not_abort_its_line():
-    """Non-finite forcing at one point of a line: that point is non_finite, its downstream oscillators
-    input_not_converged, and the other points of the line are solved as if alone."""
-    cf, mu = Cochlea.paper().cf_rad_s, Cochlea.paper().mu
+def test_a_failed_point_does_not_abort_the_grid():
+    """Non-finite forcing at one point: that point is non_finite, its downstream oscillators
+    input_not_converged, and the other points are solved exactly as alone."""
+    cochlea = Cochlea.paper()
     wp = np.full(3, 6250.0)
-    D = 7 * wp
     f = np.array([1e-2, np.nan, 1e-2], complex)
     g = np.full(3, 1e-1, complex)
-    coef, k_used, resid, iters, status, tail, floq = hb.solve_line(cf, mu, 1.0, wp, D, f, g, 4, 256, 1e-14, 1e-13,
-                                                                     60, True)
+    coef, k_used, resid, iters, status, tail, floq = hb.solve(cochlea.cf_rad_s, cochlea.mu, 1.0, wp, 7 * wp, f, g,
+                                                              4, 256)
     assert status[1, 0] == Status.NON_FINITE and np.all(status[1, 1:] == Status.INPUT_NOT_CONVERGED)
     assert np.all(status[[0, 2]] == Status.OK)
-    ok = steady_state(Cochlea.paper(), TwoTone(40.0, 60.0, 8.0), method="hb")  # f = 1e-2, g = 1e-1
+    ok = steady_state(cochlea, TwoTone(40.0, 60.0, 8.0), method="hb")  # f = 1e-2, g = 1e-1
     K = (coef.shape[-1] - 1) // 2
-    got = coef[2, :, K]
-    np.testing.assert_allclose(got, ok.probe.values, rtol=1e-12)
+    np.testing.assert_allclose(coef[2, :, K], ok.probe.values, rtol=1e-12)
 
 
 def test_spectrum_is_sized_by_the_harmonics_used():
@@ -189,30 +189,23 @@ def test_spectrum_is_sized_by_the_harmonics_used():
     assert ds.sizes["component"] == 2 * int(ds.n_harmonics.max()) + 1 < 200
 
 
-def test_memory_of_a_100_by_100_grid_stays_well_under_1_gb():
-    """Peak resident memory of a 100 x 100 x 10 harmonic-balance grid, in a fresh process."""
+def test_memory_follows_the_harmonics_used():
+    """Peak resident memory of a 40 x 40 x 10 harmonic-balance grid (ratios 0.1..10), in a fresh process: the
+    work arrays are sized by the K reached, not by max_harmonics = 256 (which would need 40*40*10*513*16 B =
+    131 MB for the spectrum alone, several times that for the Newton matrices). The 100 x 100 grid is in
+    benchmarks/."""
     import subprocess
     import sys
 
     code = ("import numpy as np, resource, hopfcochlea as hc;"
-            "ds = hc.steady_state(hc.Cochlea.paper(), hc.TwoTone(30, np.linspace(30, 100, 100), "
-            "np.geomspace(0.1, 10, 101)[np.r_[0:50, 51:101]]), strict=False);"
+            "ds = hc.steady_state(hc.Cochlea.paper(), hc.TwoTone(30, np.linspace(30, 100, 40), "
+            "np.geomspace(0.1, 10, 41)[np.r_[0:20, 21:41]]), strict=False);"
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, ds.sizes['component'])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     rss_kb, n_comp = (int(v) for v in out.stdout.split())
-    assert rss_kb < 700_000, rss_kb
-    assert n_comp < 2 * 256 + 1
-
-
-def test_threaded_lines_equal_single_lines():
-    """Lines of a grid run on threads (one per core); each equals the same line solved alone."""
-    c = Cochlea.paper()
-    ratios = [8.0, 4.0, 2.0, 1.5, 0.7, 0.5, 0.25, 0.125]
-    par = steady_state(c, TwoTone(30.0, [40.0, 70.0, 100.0], ratios), method="hb")
-    for r in (8.0, 0.5):
-        ser = steady_state(c, TwoTone(30.0, [40.0, 70.0, 100.0], r), method="hb")
-        np.testing.assert_array_equal(par.probe_amplitude.sel(sup_ratio=r).values, ser.probe_amplitude.values)
+    assert rss_kb < 400_000, rss_kb
+    assert n_comp <= 2 * 64 + 1
 
 
 def test_verify_harmonics_reports_k_to_2k_change():

@@ -133,15 +133,14 @@ def test_single_oscillator_dataset_solves_eqs_6_7():
         th.single_oscillator(30.0, 30.0, sup_ratio=-1.0)
 
 
-def test_scalar_helpers_report_failure_instead_of_a_value():
-    from hopfcochlea.solvers.cubic import cubic_root, cubic_root_scalar
-    from hopfcochlea.solvers.two_mode import two_mode_scalar
+def test_helpers_report_failure_instead_of_a_value():
+    from hopfcochlea.solvers.cubic import cubic_root, cubic_root_status
+    from hopfcochlea.solvers.two_mode import two_mode_array
 
-    x, ok = cubic_root_scalar(0.05, 0.04, 1e-6)
-    assert ok and x * ((0.05 + x) ** 2 + 0.04) == pytest.approx(1e-6, rel=1e-14)
-    assert cubic_root_scalar(0.05, 0.04, np.nan)[1] is False
-    assert cubic_root_scalar(-0.1, 0.0, 1.0)[1] is False  # outside the unique-root region p >= 0
-    X, Y, n = two_mode_scalar(1e-3, np.inf, 0.0, 0.5, -0.05)
-    assert n == 0 and np.isnan(X) and np.isnan(Y)
+    x, ok = cubic_root_status([0.05, 0.05, -0.1], [0.04, 0.04, 0.0], [1e-6, np.nan, 1.0])
+    assert ok.tolist() == [True, False, False]  # p < 0 is outside the unique-root region
+    assert x[0] * ((0.05 + x[0]) ** 2 + 0.04) == pytest.approx(1e-6, rel=1e-14) and np.isnan(x[1:]).all()
+    X, Y, n = two_mode_array(np.array([1e-3, 1e-3]), np.array([np.inf, 1e-2]), 0.0, 0.5, -0.05)
+    assert n.tolist() == [0, 1] and np.isnan(X[0]) and np.isnan(Y[0]) and np.isfinite(X[1])
     with pytest.raises(NotConvergedError, match="non-finite"):
         cubic_root([0.05, 0.05], 0.0, [1e-6, np.nan])

@@ -195,7 +195,7 @@ def reproduce(
         raise InputError("--probe-db: must be finite")
     _check_writable(out)
     failures = []
-    with Renderer(workers=1 if (os.cpu_count() or 1) > 1 else 0) as renderer, \
+    with Renderer(workers=min(2, os.cpu_count() or 1) if (os.cpu_count() or 1) > 1 else 0) as renderer, \
             Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                      TimeElapsedColumn(), transient=False, redirect_stdout=False) as progress:
         solves = progress.add_task("steady states", total=None, visible=False)

@@ -27,6 +27,7 @@ from .model import Cochlea
 from .solvers import harmonic_balance as hb
 from .solvers import quasi_periodic as qp
 from .solvers import time_domain as td
+from .solvers.coefficients import floquet_bound
 from .status import OK, TIME_BUDGET, VERIFY_FAILED
 from .status import summary as status_summary
 from .stimulus import Tones, TwoTone
@@ -160,7 +161,7 @@ def steady_state(
         their discretisation error at the original step); the finer result is returned, and points whose
         estimate exceeds ``rtol`` get status ``verify_failed``.
     progress : ``True`` shows a rich progress bar; a callable ``progress(done, total)`` is called instead
-        (harmonic balance: lines of the grid; time domain: points; three or more tones: simulated seconds).
+        (harmonic balance: oscillators; time domain: points; three or more tones: simulated seconds).
 
     An option that does not apply to the path taken raises :class:`InputError` naming it.
     Returns, for two tones, a Dataset with ``probe_amplitude`` and ``suppressor_amplitude`` (A_j, B_j), their
@@ -171,7 +172,7 @@ def steady_state(
     opts = _options(stimulus, method, rtol, stability, max_time_s, max_harmonics, min_harmonics, verify_harmonics,
                     verify_step)
     require_quiescent(cochlea)
-    with _progress(progress, {"hb": "harmonic balance", "time": "time-domain steady states",
+    with _progress(progress, {"hb": "harmonic balance (oscillators)", "time": "time-domain steady states",
                               "quasi": "time domain (simulated s)"}[opts.path]) as report:
         if opts.path == "quasi":
             return _finish(_tones_quasi(cochlea, stimulus, opts, report), strict)
@@ -179,8 +180,7 @@ def steady_state(
             return _finish(_tones_via_two_tone(cochlea, stimulus, opts, report), strict)
         wp = stimulus.probe_frequency(cochlea)
         ratio, f, g = stimulus.grid()
-        solved = solve_two_tone(cochlea, np.full(ratio.shape, wp), (ratio - 1.0) * wp, f, g,
-                                stimulus.grid_shape(), opts, report)
+        solved = solve_two_tone(cochlea, np.full(ratio.shape, wp), (ratio - 1.0) * wp, f, g, opts, report)
     ds = dataset.two_tone(cochlea, stimulus, wp, solved, opts.attrs())
     return _finish(ds, strict)
 
@@ -206,21 +206,14 @@ class _progress:
             self._bar.stop()
 
 
-def solve_two_tone(cochlea: Cochlea, wp, D, f, g, shape, opts: Options, progress=None) -> dict:
-    """Solve on the flattened grid (C order, ``shape`` = (sup_ratio, probe_db, sup_db)). Continuation runs
-    along the fastest axis that has more than one point (sup_db, or probe_db when sup_db is a scalar);
-    the other axes are independent lines. Returns the arrays of :func:`dataset.two_tone`."""
-    total = int(np.prod(shape))
-    P = next((int(n) for n in reversed(shape) if n > 1), 1)
-    L = total // P
+def solve_two_tone(cochlea: Cochlea, wp, D, f, g, opts: Options, progress=None) -> dict:
+    """Solve every point of the flattened grid (1-D ``wp, D, f, g``); returns the arrays of
+    :func:`dataset.two_tone`, shaped (point, oscillator[, component])."""
+    cf, mu, kappa = cochlea.cf_rad_s, cochlea.mu, cochlea.coupling
+    f, g = f.astype(complex), g.astype(complex)
     if opts.path == "hb":
-        def lines(k_min, k_max, stab, report=None):
-            return hb.solve_lines(cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, wp.reshape(L, P), D.reshape(L, P),
-                                  f.reshape(L, P).astype(complex), g.reshape(L, P).astype(complex), k_min, k_max,
-                                  1e-14, 1e-13, 60, stab, progress=report)
-
-        coef, k_used, resid, iters, status, tail, floq = lines(opts.k_min, opts.k_max, STABILITY[opts.stability],
-                                                               progress)
+        coef, k_used, resid, iters, status, tail, floq = hb.solve(cf, mu, kappa, wp, D, f, g, opts.k_min, opts.k_max,
+                                                                  STABILITY[opts.stability], progress)
         K = (coef.shape[-1] - 1) // 2
         out = {"spectrum": coef, "n_harmonics": k_used, "residual": resid, "iterations": iters, "truncation": tail,
                "status": status, "K": K}
@@ -228,19 +221,22 @@ def solve_two_tone(cochlea: Cochlea, wp, D, f, g, shape, opts: Options, progress
             out["floquet_max_real"] = floq
         if opts.verify_harmonics:
             k2 = min(max(2 * K, opts.k_min), 1024)
-            big = lines(k2, k2, 0)[0]
+            big = hb.solve(cf, mu, kappa, wp, D, f, g, k2, k2, 0)[0]
             big = big[..., k2 - K : k2 + K + 1]
             scale = np.maximum(np.abs(coef).max(axis=-1), 1e-300)
             out["doubling_change"] = np.abs(big - coef).max(axis=-1) / scale
             out["status"] = np.where((status == OK) & ~(out["doubling_change"] <= 1e-10), VERIFY_FAILED, status)
     else:
-        coef, status, change, sim_t, steps, step_change, k_res, floq = td.td_two_tone(
-            cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, wp.ravel(), D.ravel(), f.ravel().astype(complex),
-            g.ravel().astype(complex), opts.rtol / 2.0, td.step_size_constant(opts.rtol), opts.max_time_s,
+        coef, status, change, sim_t, steps, step_change, k_res = td.td_two_tone(
+            cf, mu, kappa, wp, D, f, g, opts.rtol / 2.0, td.step_size_constant(opts.rtol), opts.max_time_s,
             TD_HARMONICS, 16, opts.verify_step, progress=progress)
         out = {"spectrum": coef, "status": status, "change": change, "simulated_time_s": sim_t, "n_steps": steps,
-               "n_harmonics": k_res, "K": TD_HARMONICS, "beat_period_s": 2 * np.pi / np.abs(D.ravel())}
-        if opts.stability != "none":
+               "n_harmonics": k_res, "K": TD_HARMONICS}
+        if opts.stability != "none":  # the contraction bound from the time domain's own coefficients
+            floq = np.full(status.shape, np.nan)
+            for j in range(cochlea.n):
+                good = np.isfinite(coef[:, j]).all(axis=1)
+                floq[good, j] = floquet_bound(coef[good, j], cf[j], mu[j])
             out["floquet_max_real"] = floq
         if opts.verify_step:
             out["step_change"] = step_change
@@ -282,8 +278,7 @@ def _tones_via_two_tone(cochlea: Cochlea, stim: Tones, opts: Options, progress) 
     wp = float(w[0])
     D = float(w[1] - w[0]) if stim.n_tones == 2 else wp  # any D: a single tone has only n = 0
     g = a[1] if stim.n_tones == 2 else 0j
-    solved = solve_two_tone(cochlea, np.array([wp]), np.array([D]), np.array([a[0]]), np.array([g]), (1, 1, 1),
-                            opts, progress)
+    solved = solve_two_tone(cochlea, np.array([wp]), np.array([D]), np.array([a[0]]), np.array([g]), opts, progress)
     K = solved["K"]
     spec = solved["spectrum"].reshape(cochlea.n, 2 * K + 1)
     ds = dataset.tones(cochlea, stim, spec[:, K : K + stim.n_tones].T, solved, opts.attrs())

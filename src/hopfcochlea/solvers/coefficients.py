@@ -1,7 +1,7 @@
-"""Fourier-coefficient helpers shared by the harmonic-balance and time-domain solvers (docs/numerics.md Secs. 3-4).
+"""Fourier-coefficient helpers shared by the solvers (docs/numerics.md Secs. 3-4), vectorised over points.
 
-A two-tone state in the probe frame is ``u(t) = sum_{|n| <= K} c_n e^{i n D t}``, stored as a vector of length
-2K + 1 with ``c_n`` at index ``n + K``.
+A two-tone state in the probe frame is ``u(t) = sum_{|n| <= K} c_n e^{i n D t}``, stored along the last axis as a
+vector of length 2K + 1 with ``c_n`` at index ``n + K``.
 """
 
 from __future__ import annotations
@@ -11,105 +11,84 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import njit
 
-from .cubic import cubic_root_scalar
+from .cubic import cubic_root_status
 
 
-@njit(cache=True, nogil=True)
-def pad(x, K):
-    """Coefficient vector x (any length 2k+1) re-centred to length 2K+1 (truncating or zero-padding)."""
-    k = (x.size - 1) // 2
-    out = np.zeros(2 * K + 1, dtype=np.complex128)
-    for i in range(x.size):
-        n = i - k
-        if -K <= n <= K:
-            out[n + K] = x[i]
+def pad(c: np.ndarray, K: int) -> np.ndarray:
+    """Coefficients ``c`` (..., 2k+1) re-centred to (..., 2K+1), truncating or zero-padding."""
+    k = (c.shape[-1] - 1) // 2
+    out = np.zeros((*c.shape[:-1], 2 * K + 1), dtype=complex)
+    m = min(k, K)
+    out[..., K - m : K + m + 1] = c[..., k - m : k + m + 1]
     return out
 
 
-@njit(cache=True, nogil=True)
-def norm_inf(x):
-    """max |x_i|; NaN if any element is NaN (so that a NaN residual never passes a tolerance test)."""
-    m = 0.0
-    for v in x:
-        av = abs(v)
-        if av != av:
-            return np.nan
-        if av > m:
-            m = av
-    return m
+def significant_k(c: np.ndarray, floor: float) -> np.ndarray:
+    """Per row of ``c`` (B, 2k+1): the smallest K keeping every |c_n| > floor max|c| of that row."""
+    k = (c.shape[-1] - 1) // 2
+    mag = np.nan_to_num(np.abs(c))
+    keep = mag > floor * np.max(mag, axis=-1, keepdims=True)
+    return np.max(np.where(keep, np.abs(np.arange(-k, k + 1)), 0), axis=-1)
 
 
-@njit(cache=True, nogil=True)
-def detuning_diag(K, w, mu, wp, D):
-    """``a_n = i ((w_p + n D) / w - 1) - mu`` for n = -K..K (the linear part of Eq. 1 over w, probe frame)."""
-    a = np.empty(2 * K + 1, dtype=np.complex128)
-    for i in range(2 * K + 1):
-        a[i] = 1j * ((wp + (i - K) * D) / w - 1.0) - mu
-    return a
+def detuning(K: int, w: float, mu: float, wp: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """``a_n = i ((w_p + n D) / w - 1) - mu`` for n = -K..K (the linear part of Eq. 1 over w, probe frame),
+    one row per point."""
+    n = np.arange(-K, K + 1)
+    return 1j * ((wp[:, None] + n * D[:, None]) / w - 1.0) - mu
 
 
-@njit(cache=True, nogil=True)
-def mean_field_guess(F, K, w, mu, wp, D, sweeps=12):
-    """Start for Newton: each component driven alone, damped by the others (Gauss-Seidel on
-    ``c_n [(-mu + 2 X_{!n} + |c_n|^2) + i d_n] = F_n``; the two-mode ansatz of paper Eqs. 6-7).
-    Returns (c, ok); ok is False if a cubic root failed (non-finite input)."""
-    Fp = pad(F, K)
-    a = detuning_diag(K, w, mu, wp, D)
-    c = np.zeros(2 * K + 1, dtype=np.complex128)
-    total = 0.0
-    ok = True
+def on_grid(c: np.ndarray, M: int) -> np.ndarray:
+    """``u(t_m) = sum_n c_n e^{2 pi i n m / M}`` for m = 0..M-1 (M >= 2K+1), rows of ``c`` (..., 2K+1)."""
+    K = (c.shape[-1] - 1) // 2
+    spec = np.zeros((*c.shape[:-1], M), dtype=complex)
+    spec[..., : K + 1] = c[..., K:]
+    if K:
+        spec[..., M - K :] = c[..., :K]
+    return np.fft.ifft(spec, axis=-1) * M
+
+
+def from_grid(x: np.ndarray, K: int) -> np.ndarray:
+    """Coefficients n = -K..K of samples ``x`` (..., M) over one period (inverse of :func:`on_grid`)."""
+    M = x.shape[-1]
+    X = np.fft.fft(x, axis=-1) / M
+    return np.concatenate([X[..., M - K :], X[..., : K + 1]], axis=-1) if K else X[..., :1]
+
+
+def mean_field_guess(F: np.ndarray, a: np.ndarray, sweeps: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """Start for Newton, vectorised over points: each significant input component driven alone, damped by the
+    others (Gauss-Seidel on ``c_n [(-mu + 2 X_{!n} + |c_n|^2) + i d_n] = F_n``, the two-mode ansatz of paper
+    Eqs. 6-7); the rest linear about that damping. ``F``, ``a`` (B, 2K+1). Returns (c, ok)."""
+    c = np.zeros_like(F)
+    mag = np.abs(F)
+    big = mag > 1e-3 * np.max(mag, axis=1, keepdims=True)
+    cols = np.flatnonzero(big.any(axis=0))
+    total = np.zeros(F.shape[0])
+    ok = np.isfinite(F).all(axis=1)
     for _ in range(sweeps):
-        for i in range(2 * K + 1):
-            if Fp[i] == 0:
-                continue
-            others = total - abs(c[i]) ** 2
-            if others < 0.0:
-                others = 0.0
-            p = a[i].real + 2.0 * others
-            d = a[i].imag
-            y, good = cubic_root_scalar(p, d * d, abs(Fp[i]) ** 2)
-            if not good:
-                ok = False
-                continue
-            new = Fp[i] / ((p + y) + 1j * d)
-            total += abs(new) ** 2 - abs(c[i]) ** 2
-            c[i] = new
+        for i in cols:
+            others = np.maximum(total - np.abs(c[:, i]) ** 2, 0.0)
+            p = a[:, i].real + 2.0 * others
+            d = a[:, i].imag
+            y, good = cubic_root_status(p, d * d, mag[:, i] ** 2)
+            ok &= good
+            new = np.where(big[:, i], F[:, i] / ((p + np.nan_to_num(y)) + 1j * d), 0.0)
+            total += np.abs(new) ** 2 - np.abs(c[:, i]) ** 2
+            c[:, i] = new
+    small = ~big
+    c[small] = (F / (a + 2.0 * total[:, None]))[small]
     return c, ok
 
 
-@njit(cache=True, nogil=True)
-def trimmed_k(c, K_min, floor):
-    """Smallest K' >= K_min keeping every |c_n| > floor max|c|."""
-    K = (c.size - 1) // 2
-    cut = floor * norm_inf(c)
-    k = K
-    while k > K_min and abs(c[K - k]) <= cut and abs(c[K + k]) <= cut:
-        k -= 1
-    return k
-
-
-@njit(cache=True, nogil=True)
-def floquet_bound(c, w, mu):
-    """Upper bound ``-w (|mu| + min_t |u(t)|^2)`` (mu <= 0) on the Floquet exponents' real parts
-    (docs/numerics.md Sec. 3.5); ``min_t |u|^2`` on a grid 8x finer than the harmonics."""
-    K = (c.size - 1) // 2
-    n_t = 16 * (2 * K + 1)
-    rot = np.empty(c.size, dtype=np.complex128)
-    term = c.copy()
-    for i in range(c.size):
-        rot[i] = np.exp(2j * np.pi * (i - K) / n_t)
-    xmin = np.inf
-    for _ in range(n_t):
-        acc = 0j
-        for i in range(c.size):
-            acc += term[i]
-            term[i] *= rot[i]  # c_n e^{2 pi i n m / n_t}, advanced one grid point
-        x = acc.real * acc.real + acc.imag * acc.imag
-        if x < xmin:
-            xmin = x
-    return -w * (abs(mu) + xmin) if mu <= 0 else w * mu
+def floquet_bound(c: np.ndarray, w: float, mu: float, chunk: int = 4096) -> np.ndarray:
+    """Upper bound ``-w (|mu| + min_t |u(t)|^2)`` (mu <= 0) on the Floquet exponents' real parts, per row of
+    ``c`` (B, 2K+1) (docs/numerics.md Sec. 3.5); ``min_t |u|^2`` on a grid 8x finer than the harmonics."""
+    n_t = 16 * c.shape[-1]
+    xmin = np.empty(c.shape[0])
+    for s in range(0, c.shape[0], chunk):
+        xmin[s : s + chunk] = np.min(np.abs(on_grid(c[s : s + chunk], n_t)) ** 2, axis=-1)
+    return -w * (abs(mu) + xmin) if mu <= 0 else np.full(c.shape[0], w * mu)
 
 
 def threaded(work: Callable, items: Iterable, progress: Callable[[int, int], None] | None = None) -> list:

@@ -1,4 +1,4 @@
-"""Harmonic balance for two-tone steady states of the chain (docs/numerics.md Sec. 3).
+"""Harmonic balance for two-tone steady states of the chain (docs/numerics.md Sec. 3), vectorised over points.
 
 In the frame rotating with the probe, ``z_j = e^{i w_p t} u_j``, the response to
 ``F_ext = f e^{i w_p t} + g e^{i w_s t}`` is periodic with period ``2 pi / D``, ``D = w_s - w_p``, for every
@@ -7,362 +7,269 @@ ratio (phase equivariance of Eq. 1). With ``u_j(t) = sum_{|n|<=K} c_n e^{i n D t
     R_n = a_n c_n + (|u|^2 u)_n - F_n = 0,   a_n = i ((w_p + n D) / w_j - 1) - mu_j,          (HB)
 
 (Eq. 1 divided by ``w_j``), ``F = f, g`` at ``n = 0, 1`` for j = 1 and ``F = kappa c^{(j-1)}`` down the chain.
-The cubic is evaluated by exact discrete convolutions of the coefficient vectors, so nothing aliases
-(the result equals an FFT on a grid of >= 4K+2 points). Newton uses the exact Jacobian
+The cubic is evaluated by exact discrete convolutions of the coefficient vectors (one shifted multiply-add per
+coefficient, vectorised over points), so nothing aliases and every component keeps its own relative accuracy:
+an FFT would give each an absolute error of ~1e-16 of the largest, a noise floor that the out-of-band test
+below would mistake for missing harmonics. Newton uses the exact Jacobian
 
     d(|u|^2 u) = 2 |u|^2 du + u^2 conj(du):   J1[n,m] = a_n delta_nm + 2 P_{n-m},  J2[n,m] = S_{n+m},
 
-with P the spectrum of |u|^2 and S that of u^2, solved as a real system of size 2(2K+1).
-K is raised (doubled) until the out-of-band correction ``(F_n - (|u|^2 u)_n) / a_n``, ``K < |n| <= 3K``,
-is below ``tol`` times the largest coefficient: a residual check on the oversampled spectrum.
-Stability. For two solutions u, v of one oscillator driven by the same input,
-``d|u - v|^2/dt = 2 w_j [mu_j |u-v|^2 - Re(conj(u-v)(|u|^2 u - |v|^2 v))] <= 2 w_j mu_j |u - v|^2`` because
-``z |z|^2`` is the gradient of the convex ``|z|^4 / 4``; for the linearisation the sharper bound is
-``Re lambda <= -w_j (|mu_j| + min_t |u_j(t)|^2)``. So for mu < 0 the periodic state is unique and stable, and
-every Floquet exponent obeys that bound (``floquet_bound``, cheap, the default). ``hill_max_real`` computes
-the exponents themselves from the complex Hill matrix (the tests check them against the bound).
-Because the chain is feed-forward its Floquet spectrum is the union of the oscillators' ones.
+with P the spectrum of |u|^2 and S that of u^2, solved as a real system of size 2(2K+1) by LAPACK, all points of
+a grid at once (stacked ``numpy.linalg.solve``), with backtracking. K is raised (doubled) for the points whose
+out-of-band correction ``(F_n - (|u|^2 u)_n) / a_n``, ``K < |n| <= 3K``, exceeds ``tol`` times the largest
+coefficient. Stability: the contraction bound ``Re lambda <= -w_j (|mu_j| + min_t |u_j(t)|^2)`` (cheap, the
+default; for mu < 0 every state is unique and stable), or the Floquet exponents themselves from the complex Hill
+matrix. Because the chain is feed-forward its Floquet spectrum is the union of the oscillators' ones.
 
-Memory follows use: each line's coefficient buffer grows to the K its points reach (never ``K_max``), and lines
-run in threads (the kernels release the GIL) rather than a parallel kernel, which would cost compile time.
+Everything is numpy: no compilation, so a first run costs what a later one does; memory follows the harmonics
+each oscillator needs, with the stacked matrices built in blocks of bounded size.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
-from numba import njit
 
 from ..status import HARMONIC_LIMIT, INPUT_NOT_CONVERGED, NEWTON_FAILED, NON_FINITE, OK, SINGULAR_JACOBIAN
-from .coefficients import detuning_diag, floquet_bound, mean_field_guess, norm_inf, pad, threaded, trimmed_k
+from .coefficients import detuning, floquet_bound, mean_field_guess, pad, significant_k
+
+#: Newton stops when max |R_n| <= TOL * max |F_n|; K is large enough when the out-of-band estimate is below
+#: TOL_K of the largest coefficient.
+TOL, TOL_K, MAX_ITER = 1e-14, 1e-15, 60
+#: Bytes of stacked Newton matrices built at once (bounds the memory of large grids).
+BLOCK_BYTES = 64 * 2**20
+_UNDECIDED, _POLISH = -1, -2
 
 
-@njit(cache=True, nogil=True)
-def _products(c):
-    """Spectra of |u|^2 (P, -2K..2K), u^2 (S, -2K..2K) and |u|^2 u (Q, -3K..3K) by exact convolution."""
-    n2 = c.size
-    P = np.zeros(2 * n2 - 1, dtype=np.complex128)
-    S = np.zeros(2 * n2 - 1, dtype=np.complex128)
+def products(c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Spectra of |u|^2 (P, -2K..2K), u^2 (S, -2K..2K) and |u|^2 u (Q, -3K..3K) by exact convolution: one
+    shifted multiply-add per coefficient, vectorised over the stacked points (O(K^2) per point)."""
+    B, n2 = c.shape
+    P = np.zeros((B, 2 * n2 - 1), complex)
+    S = np.zeros((B, 2 * n2 - 1), complex)
     cc = np.conj(c)
     for i in range(n2):
-        ci = c[i]
-        cci = cc[i]
-        for m in range(n2):
-            P[m - i + n2 - 1] += c[m] * cci
-            S[i + m] += ci * c[m]
-    Q = np.zeros(3 * n2 - 2, dtype=np.complex128)
+        # P_k += c_{m} conj(c_i) at k = m - i; S_k += c_i c_m at k = i + m (index offsets as in the spectra)
+        P[:, n2 - 1 - i : 2 * n2 - 1 - i] += c * cc[:, i : i + 1]
+        S[:, i : i + n2] += c * c[:, i : i + 1]
+    Q = np.zeros((B, 3 * n2 - 2), complex)
     for k in range(2 * n2 - 1):
-        pk = P[k]
-        if pk == 0:
-            continue
-        for m in range(n2):
-            Q[k + m] += pk * c[m]
+        Q[:, k : k + n2] += c * P[:, k : k + 1]
     return P, S, Q
 
 
-@njit(cache=True, nogil=True)
-def _residual(c, a, F, K):
-    # explicit loops, not array expressions: numba's broadcasting checks would pull in (and compile) its
-    # string-formatting machinery, seconds of a first run
-    P, S, Q = _products(c)
-    R = np.empty(2 * K + 1, dtype=np.complex128)
-    for i in range(2 * K + 1):
-        R[i] = a[i] * c[i] + Q[2 * K + i] - F[i]
-    return R, P, S, Q
+def _residual(c, a, F):
+    K = (c.shape[-1] - 1) // 2
+    P, S, Q = products(c)
+    return a * c + Q[:, 2 * K : 4 * K + 1] - F, P, S
 
 
-@njit(cache=True, nogil=True)
-def _newton_matrix(a, P, S, K):
-    n2 = 2 * K + 1
-    J = np.empty((2 * n2, 2 * n2))
-    for i in range(n2):
-        for m in range(n2):
-            j1 = 2.0 * P[i - m + 2 * K]
-            if i == m:
-                j1 += a[i]
-            j2 = S[i + m]
-            A = j1 + j2
-            B = 1j * (j1 - j2)
-            J[i, m] = A.real
-            J[i, n2 + m] = B.real
-            J[n2 + i, m] = A.imag
-            J[n2 + i, n2 + m] = B.imag
-    return J
+def _newton_matrices(a, P, S):
+    """The real 2(2K+1) Newton matrices of the stacked points."""
+    n2 = a.shape[-1]
+    i = np.arange(n2)
+    J1 = 2.0 * P[:, i[:, None] - i[None, :] + n2 - 1]
+    J1[:, i, i] += a
+    J2 = S[:, i[:, None] + i[None, :]]
+    A, B = J1 + J2, 1j * (J1 - J2)
+    return np.concatenate([np.concatenate([A.real, B.real], 2), np.concatenate([A.imag, B.imag], 2)], 1)
 
 
-@njit(cache=True, nogil=True)
-def solve_dense(J, rhs):
-    """(x, ok) with J x = rhs: Gaussian elimination with partial pivoting (J, rhs overwritten); ok is False
-    for a matrix singular to working precision. The systems are small (2(2K+1) <= ~500) and well conditioned;
-    a hand loop compiles far faster than LAPACK bindings."""
-    n = rhs.size
-    x = np.zeros(n)
-    for k in range(n):
-        p = k
-        best = abs(J[k, k])
-        for i in range(k + 1, n):
-            if abs(J[i, k]) > best:
-                best = abs(J[i, k])
-                p = i
-        if not best > 0.0:  # zero or NaN pivot
-            return x, False
-        if p != k:
-            for m in range(k, n):
-                J[k, m], J[p, m] = J[p, m], J[k, m]
-            rhs[k], rhs[p] = rhs[p], rhs[k]
-        inv = 1.0 / J[k, k]
-        for i in range(k + 1, n):
-            factor = J[i, k] * inv
-            if factor != 0.0:
-                for m in range(k + 1, n):
-                    J[i, m] -= factor * J[k, m]
-                rhs[i] -= factor * rhs[k]
-    for k in range(n - 1, -1, -1):
-        acc = rhs[k]
-        for m in range(k + 1, n):
-            acc -= J[k, m] * x[m]
-        x[k] = acc / J[k, k]
-    return x, True
+def _solve(Jr, rhs):
+    """Stacked solves; a singular matrix marks its point (``ok`` False) instead of failing the block."""
+    try:
+        return np.linalg.solve(Jr, rhs[..., None])[..., 0], np.ones(len(rhs), bool)
+    except np.linalg.LinAlgError:
+        out, ok = np.zeros_like(rhs), np.ones(len(rhs), bool)
+        for b in range(len(rhs)):
+            try:
+                out[b] = np.linalg.solve(Jr[b], rhs[b])
+            except np.linalg.LinAlgError:
+                ok[b] = False
+        return out, ok
 
 
-@njit(cache=True, nogil=True)
-def newton_oscillator(c0, F, w, mu, wp, D, tol, max_iter):
-    """Newton on (HB) at fixed K = (len(c0) - 1) / 2. Returns (c, residual_inf, iterations, status)."""
-    K = (c0.size - 1) // 2
-    a = detuning_diag(K, w, mu, wp, D)
-    Fp = pad(F, K)
-    c = c0.copy()
-    R, P, S, _ = _residual(c, a, Fp, K)
-    rn = norm_inf(R)
-    scale = max(norm_inf(Fp), 1e-300)
-    if not np.isfinite(scale):
-        return c, np.nan, 0, NON_FINITE
-    n2 = 2 * K + 1
-    rhs = np.empty(2 * n2)
-    dc = np.empty(n2, dtype=np.complex128)
-    trial = np.empty(n2, dtype=np.complex128)
-    for it in range(max_iter):
-        if rn <= tol * scale:
-            return c, rn, it, OK
-        if not np.isfinite(rn):
-            return c, rn, it, NON_FINITE
-        J = _newton_matrix(a, P, S, K)
-        for i in range(n2):
-            rhs[i] = -R[i].real
-            rhs[n2 + i] = -R[i].imag
-        sol, regular = solve_dense(J, rhs.copy())
-        if not regular:
-            return c, rn, it, SINGULAR_JACOBIAN
-        for i in range(n2):
-            dc[i] = sol[i] + 1j * sol[n2 + i]
-        step = 1.0
-        accepted = False
-        for _ in range(30):  # backtracking: never accept a step that raises the residual
-            for i in range(n2):
-                trial[i] = c[i] + step * dc[i]
-            Rt, Pt, St, _ = _residual(trial, a, Fp, K)
-            rt = norm_inf(Rt)
-            if rt < rn or rt <= tol * scale:
-                c, R, P, S, rn = trial.copy(), Rt, Pt, St, rt
-                accepted = True
-                break
-            step *= 0.5
-        if not accepted:
-            # stagnation at rounding level is convergence; anything else is a failure
-            return c, rn, it, OK if rn <= 1e3 * tol * scale else NEWTON_FAILED
-    return c, rn, max_iter, OK if rn <= tol * scale else NEWTON_FAILED
+def newton(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float = TOL, max_iter: int = MAX_ITER):
+    """Newton on (HB) for stacked points at one K (rows of ``c``, ``F``, ``a``: (B, 2K+1)).
+
+    Returns (c, residual max|R|, iterations, status); the status is OK, NEWTON_FAILED, SINGULAR_JACOBIAN or
+    NON_FINITE per point.
+    """
+    B, n2 = c.shape
+    c = c.copy()
+    R, P, S = _residual(c, a, F)
+    rn = np.max(np.abs(R), axis=1)
+    scale = np.maximum(np.max(np.abs(F), axis=1), 1e-300)
+    status = np.full(B, _UNDECIDED)
+    iters = np.zeros(B, dtype=np.int64)
+    block = max(1, BLOCK_BYTES // (8 * (2 * n2) ** 2 * 4))
+    for _ in range(max_iter):
+        status[(status == _UNDECIDED) & ~np.isfinite(rn)] = NON_FINITE
+        status[status == _POLISH] = OK
+        # one more (quadratically convergent) step after reaching the tolerance takes every point to rounding
+        # level, so that solves started differently (K, 2K) agree far below it
+        status[(status == _UNDECIDED) & (rn <= tol * scale)] = _POLISH
+        act = np.flatnonzero((status == _UNDECIDED) | (status == _POLISH))
+        if act.size == 0:
+            break
+        iters[act] += 1
+        for s in range(0, act.size, block):
+            idx = act[s : s + block]
+            rhs = np.concatenate([-R[idx].real, -R[idx].imag], axis=1)
+            sol, regular = _solve(_newton_matrices(a[idx], P[idx], S[idx]), rhs)
+            status[idx[~regular]] = SINGULAR_JACOBIAN
+            idx, sol = idx[regular], sol[regular]
+            dc = sol[:, :n2] + 1j * sol[:, n2:]
+            step = np.ones(idx.size)
+            todo = np.ones(idx.size, bool)
+            for _ in range(30):  # backtracking: never accept a step that raises the residual (a polishing step
+                # at rounding level is accepted if it does not raise it)
+                if not todo.any():
+                    break
+                t = np.flatnonzero(todo)
+                trial = c[idx[t]] + step[t, None] * dc[t]
+                Rt, Pt, St = _residual(trial, a[idx[t]], F[idx[t]])
+                rt = np.max(np.abs(Rt), axis=1)
+                acc = (rt < rn[idx[t]]) | (rt <= tol * scale[idx[t]]) & (rt <= rn[idx[t]])
+                g = idx[t[acc]]
+                c[g], R[g], P[g], S[g], rn[g] = trial[acc], Rt[acc], Pt[acc], St[acc], rt[acc]
+                todo[t[acc]] = False
+                step[t[~acc]] *= 0.5
+            # no decrease possible: stagnation at rounding level is convergence, anything else a failure
+            stuck = idx[todo]
+            status[stuck] = np.where(rn[stuck] <= 1e3 * tol * scale[stuck], OK, NEWTON_FAILED)
+    status[status == _POLISH] = OK
+    left = status == _UNDECIDED
+    status[left] = np.where(rn[left] <= tol * scale[left], OK, NEWTON_FAILED)
+    return c, rn, iters, status
 
 
-@njit(cache=True, nogil=True)
-def out_of_band(c, F, w, mu, wp, D):
-    """Estimated coefficients beyond the truncation, ``(F_n - (|u|^2 u)_n) / a_n`` for K < |n| <= 3K
-    (and any input component beyond 3K). Returns (estimate on -3K..3K, largest modulus outside |n|<=K)."""
-    K = (c.size - 1) // 2
-    Kq = max(3 * K, (F.size - 1) // 2)
-    P, S, Q = _products(c)
-    Fq = pad(F, Kq)
-    Qq = pad(Q, Kq)
-    a = detuning_diag(Kq, w, mu, wp, D)
-    est = np.zeros(2 * Kq + 1, dtype=np.complex128)
-    worst = 0.0
-    for i in range(2 * Kq + 1):
-        n = i - Kq
-        if -K <= n <= K:
-            est[i] = c[n + K]
-        else:
-            est[i] = (Fq[i] - Qq[i]) / a[i]
-            if abs(est[i]) > worst:
-                worst = abs(est[i])
-    return est, worst
+def out_of_band(c: np.ndarray, F: np.ndarray, a_wide: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Estimated coefficients beyond the truncation, ``(F_n - (|u|^2 u)_n) / a_n`` for K < |n| <= Kq
+    (``a_wide`` on -Kq..Kq, Kq >= 3K, ``F`` on -Kq..Kq). Returns (estimate on -Kq..Kq, largest modulus outside
+    |n| <= K)."""
+    K = (c.shape[-1] - 1) // 2
+    Kq = (a_wide.shape[-1] - 1) // 2
+    Q = pad(products(c)[2], Kq)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a_n = 0 only at mu = 0 on resonance: inf = needs K
+        est = (F - Q) / a_wide
+    est[:, Kq - K : Kq + K + 1] = c
+    outside = np.abs(est)
+    outside[:, Kq - K : Kq + K + 1] = 0.0
+    return est, np.max(outside, axis=1)
 
 
-@njit(cache=True, nogil=True)
-def hill_max_real(c, w, mu, wp, D):
-    """Largest real part of the Floquet exponents (1/s) of the linearisation about u(t) (Hill method).
+def _levels(K_min: int, K_max: int) -> list[int]:
+    out = [K_min]
+    while out[-1] < K_max:
+        out.append(min(2 * out[-1], K_max))
+    return out
+
+
+def solve_oscillator(F, w, mu, wp, D, K_min, K_max, tol=TOL, tol_k=TOL_K, max_iter=MAX_ITER):
+    """All points of one oscillator with adaptive K: each point starts at the level K_min 2^m that holds its own
+    input's significant harmonics and is doubled while its out-of-band estimate exceeds ``tol_k``; the points at
+    one level are solved together.
+
+    ``F`` (B, 2k+1) input spectra. Returns (c (B, 2K+1) with K the largest reached, K used, residual, iterations,
+    status, tail = out-of-band estimate relative to the largest coefficient), per point.
+    """
+    B = F.shape[0]
+    levels = _levels(K_min, K_max)
+    need = significant_k(F, 1e-16)
+    first = np.searchsorted(levels, np.minimum(need, K_max))  # the level of each point's first solve
+    k_used = np.zeros(B, dtype=np.int64)
+    resid, tail = np.full(B, np.inf), np.full(B, np.inf)
+    iters = np.zeros(B, dtype=np.int64)
+    status = np.full(B, _UNDECIDED)
+    parts = []
+    carried, carried_start = np.zeros(0, dtype=np.int64), np.zeros((0, 2 * K_min + 1), complex)
+    for lev, K in enumerate(levels):
+        new = np.flatnonzero(first == lev)
+        start, good = mean_field_guess(pad(F[new], K), detuning(K, w, mu, wp[new], D[new]))
+        status[new[~good]] = NON_FINITE
+        pending = np.concatenate([carried, new[good]])
+        start = np.concatenate([pad(carried_start, K), start[good]])
+        if pending.size == 0:
+            continue
+        c, rn, it, st = newton(start, pad(F[pending], K), detuning(K, w, mu, wp[pending], D[pending]), tol, max_iter)
+        Kq = max(3 * K, (F.shape[-1] - 1) // 2)
+        est, worst = out_of_band(c, pad(F[pending], Kq), detuning(Kq, w, mu, wp[pending], D[pending]))
+        tl = worst / np.maximum(np.max(np.abs(c), axis=1), 1e-300)
+        iters[pending] += it
+        resid[pending], tail[pending], k_used[pending] = rn, np.where(st == OK, tl, np.inf), K
+        done = (st != OK) | (tl <= tol_k) | (K >= K_max)
+        status[pending[done]] = np.where(st[done] != OK, st[done], np.where(tl[done] <= tol_k, OK, HARMONIC_LIMIT))
+        parts.append((pending[done], c[done]))
+        carried, carried_start = pending[~done], est[~done]
+    Kmax = max(((c.shape[-1] - 1) // 2 for _, c in parts), default=K_min)
+    coef = np.full((B, 2 * Kmax + 1), np.nan + 0j)
+    for idx, c in parts:
+        coef[idx] = pad(c, Kmax)
+    return coef, k_used, resid, iters, status, tail
+
+
+def hill_max_real(c: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """Largest real part of the Floquet exponents (1/s) of the linearisation about each u(t) (Hill method).
 
     With ``delta = e^{lambda t} sum q_n e^{i n D t}`` and, independently, ``conj(delta) = e^{lambda t}
     sum p_n e^{i n D t}``: ``lambda q = [w(mu+i) - i w_p - i n D] q - w (2P * q + S * p)`` and
     ``lambda p = [w(mu-i) + i w_p - i n D] p - w (2P * p + conj(S)(-.) * q)`` (convolutions).
     """
-    K = (c.size - 1) // 2
-    n2 = 2 * K + 1
-    P, S, Q = _products(c)
-    H = np.zeros((2 * n2, 2 * n2), dtype=np.complex128)
-    for i in range(n2):
-        n = i - K
-        H[i, i] = w * (mu + 1j) - 1j * wp - 1j * n * D
-        H[n2 + i, n2 + i] = w * (mu - 1j) + 1j * wp - 1j * n * D
-        for m in range(n2):
-            k = i - m + 2 * K  # index of n - m in the -2K..2K spectra
-            H[i, m] -= 2.0 * w * P[k]
-            H[n2 + i, n2 + m] -= 2.0 * w * P[k]
-            H[i, n2 + m] -= w * S[k]
-            H[n2 + i, m] -= w * np.conj(S[4 * K - k])  # spectrum of conj(u^2) at n - m
-    ev = np.linalg.eigvals(H)
-    best = -np.inf
-    for v in ev:
-        if v.real > best:
-            best = v.real
-    return best
+    B, n2 = c.shape
+    K = (n2 - 1) // 2
+    out = np.full(B, np.nan)
+    i = np.arange(n2)
+    n = i - K
+    for s in range(0, B, chunk):
+        sl = slice(s, s + chunk)
+        P, S, _ = products(c[sl])
+        k = i[:, None] - i[None, :] + 2 * K  # index of n - m in the -2K..2K spectra
+        H = np.zeros((c[sl].shape[0], 2 * n2, 2 * n2), dtype=complex)
+        H[:, :n2, :n2] = -2.0 * w * P[:, k]
+        H[:, n2:, n2:] = -2.0 * w * P[:, k]
+        H[:, :n2, n2:] = -w * S[:, k]
+        H[:, n2:, :n2] = -w * np.conj(S[:, 4 * K - k])  # spectrum of conj(u^2) at n - m
+        H[:, i, i] += w * (mu + 1j) - 1j * wp[sl, None] - 1j * n * D[sl, None]
+        H[:, n2 + i, n2 + i] += w * (mu - 1j) + 1j * wp[sl, None] - 1j * n * D[sl, None]
+        out[sl] = np.max(np.linalg.eigvals(H).real, axis=1)
+    return out
 
 
-@njit(cache=True, nogil=True)
-def solve_oscillator(F, w, mu, wp, D, c_start, K_min, K_max, tol, tol_k, max_iter):
-    """Solve one oscillator with adaptive K. ``c_start`` (any length, may be empty) seeds Newton.
+def solve(cf, mu, kappa, wp, D, f, g, K_min, K_max, stability: int = 1,
+          progress: Callable[[int, int], None] | None = None, tol=TOL, tol_k=TOL_K, max_iter=MAX_ITER):
+    """Two-tone steady states of the whole chain at every point (1-D ``wp, D, f, g``), oscillator by oscillator.
 
-    Returns (c, K, residual, iterations, status, tail) where tail is the out-of-band estimate
-    relative to the largest coefficient.
+    ``stability``: 0 none, 1 the contraction bound, 2 Hill-matrix exponents. Returns coefficients (B, N, 2K + 1)
+    with K the largest reached, and per (point, oscillator) the K used, residual, Newton iterations, status,
+    truncation estimate and Floquet value. Downstream of a failed oscillator the status is
+    ``input_not_converged``. ``progress(done, N)`` is called after each oscillator.
     """
-    K = K_min
-    if c_start.size > 0:
-        K = max(K, (c_start.size - 1) // 2)
-    K = min(K, K_max)
-    if c_start.size > 0:
-        c = pad(c_start, K)
-    else:
-        c, good = mean_field_guess(F, K, w, mu, wp, D)
-        if not good:
-            return c, K, np.inf, 0, NON_FINITE, np.inf
-    total_it = 0
-    while True:
-        c_new, rn, it, st = newton_oscillator(c, F, w, mu, wp, D, tol, max_iter)
-        total_it += it
-        if st != OK and c_start.size > 0:
-            # continuation start failed: retry from the mean-field guess
-            guess, good = mean_field_guess(F, K, w, mu, wp, D)
-            if not good:
-                return c_new, K, rn, total_it, NON_FINITE, np.inf
-            c_new, rn, it, st = newton_oscillator(guess, F, w, mu, wp, D, tol, max_iter)
-            total_it += it
-        if st != OK:
-            return c_new, K, rn, total_it, st, np.inf
-        est, worst = out_of_band(c_new, F, w, mu, wp, D)
-        cmax = max(norm_inf(c_new), 1e-300)
-        tail = worst / cmax
-        if tail <= tol_k:
-            return c_new, K, rn, total_it, OK, tail
-        if K >= K_max:
-            return c_new, K, rn, total_it, HARMONIC_LIMIT, tail
-        K = min(2 * K, K_max)
-        c = pad(est, K)
-
-
-@njit(cache=True, nogil=True)
-def solve_line(cf, mu, kappa, wp, D, f, g, K_min, K_max, tol, tol_k, max_iter, bound):
-    """One line of points down the chain; each point starts from the previous point's solution
-    (continuation in level). The coefficient buffer (P, N, 2 cap + 1) grows to the largest K reached.
-
-    Returns (coef, K used, residual, iterations, status, tail, Floquet bound or NaN), each (P, N) but coef.
-    """
-    N = cf.size
-    P = f.size
-    cap = K_min
-    coef = np.zeros((P, N, 2 * cap + 1), dtype=np.complex128)
-    k_used = np.zeros((P, N), dtype=np.int64)
-    resid = np.zeros((P, N))
-    iters = np.zeros((P, N), dtype=np.int64)
-    status = np.zeros((P, N), dtype=np.int64)
-    tail = np.zeros((P, N))
-    floq = np.full((P, N), np.nan)
-    start_k = -np.ones(N, dtype=np.int64)
-    empty = np.zeros(0, dtype=np.complex128)
-    for p in range(P):
-        F = np.zeros(3, dtype=np.complex128)
-        F[1] = f[p]
-        F[2] = g[p]
-        upstream_ok = True
-        for j in range(N):
-            k0 = start_k[j]
-            cs = coef[p - 1, j, cap - k0 : cap + k0 + 1].copy() if k0 >= 0 else empty
-            c, K, rn, it, st, tr = solve_oscillator(F, cf[j], mu[j], wp[p], D[p], cs, K_min, K_max, tol, tol_k,
-                                                    max_iter)
-            if K > cap:  # grow the buffer (centred copy) to the new K
-                grown = np.zeros((P, N, 2 * K + 1), dtype=np.complex128)
-                for q in range(P):  # loops, not a slice assignment (see _residual)
-                    for m in range(N):
-                        for i in range(2 * cap + 1):
-                            grown[q, m, K - cap + i] = coef[q, m, i]
-                coef = grown
-                cap = K
-            for i in range(c.size):
-                coef[p, j, cap - K + i] = c[i]
-            k_used[p, j] = K
-            resid[p, j] = rn
-            iters[p, j] = it
-            tail[p, j] = tr
-            if bound:
-                floq[p, j] = floquet_bound(c, cf[j], mu[j])
-            if st == OK:
-                start_k[j] = trimmed_k(c, K_min, 1e-3 * tol_k)  # the next point's start
-                if not upstream_ok:
-                    st = INPUT_NOT_CONVERGED
-            else:
-                start_k[j] = -1
-                upstream_ok = False
-            status[p, j] = st
-            F = np.empty(c.size, dtype=np.complex128)
-            for i in range(c.size):
-                F[i] = kappa * c[i]
-    return coef, k_used, resid, iters, status, tail, floq
-
-
-def solve_lines(cf, mu, kappa, wp, D, f, g, K_min, K_max, tol, tol_k, max_iter, stability, progress=None):
-    """Batched harmonic balance over ``L`` lines of ``P`` points each (arrays ``wp, D, f, g`` of shape (L, P)).
-
-    Lines run in threads (one per core; the kernel releases the GIL); along a line each point starts from the
-    previous point's solution (continuation in level). ``stability``: 0 none, 1 the contraction bound, 2
-    Hill-matrix exponents. Returns coefficients (L, P, N, 2 K + 1) with K the largest reached, and diagnostics
-    (K used, residual, Newton iterations, status, truncation estimate, Floquet value), each (L, P, N).
-    ``progress(done, total)`` is called as lines finish.
-    """
-    L, Pn = f.shape
-    args = (cf, mu, kappa)
-    rest = (K_min, K_max, tol, tol_k, max_iter, stability >= 1)
-
-    def line(i):
-        return solve_line(*args, wp[i], D[i], f[i], g[i], *rest)
-
-    parts = threaded(line, range(L), progress)
-    K = max((p[0].shape[-1] - 1) // 2 for p in parts)
-    coef = np.zeros((L, Pn, cf.size, 2 * K + 1), dtype=np.complex128)
-    for i, part in enumerate(parts):
-        k = (part[0].shape[-1] - 1) // 2
-        coef[i, :, :, K - k : K + k + 1] = part[0]
-    k_used, resid, iters, status, tail, floq = (np.stack([p[m] for p in parts]) for m in range(1, 7))
-    if stability == 2:
-        _hill_pass(coef, k_used, status, cf, mu, wp, D, floq)
-    return coef, k_used, resid, iters, status, tail, floq
-
-
-@njit(cache=True, nogil=True)
-def _hill_pass(coef, k_used, status, cf, mu, wp, D, floq):
-    L, Pn, N, n2 = coef.shape
-    Kc = (n2 - 1) // 2
-    for line in range(L):
-        for p in range(Pn):
-            for j in range(N):
-                if status[line, p, j] != OK:
-                    floq[line, p, j] = np.nan
-                    continue
-                k = k_used[line, p, j]
-                floq[line, p, j] = hill_max_real(coef[line, p, j, Kc - k : Kc + k + 1].copy(), cf[j], mu[j],
-                                                 wp[line, p], D[line, p])
+    B, N = f.size, cf.size
+    F = np.zeros((B, 3), dtype=complex)
+    F[:, 1], F[:, 2] = f, g
+    cols = {name: np.zeros((B, N), dtype=dt) for name, dt in (("k", np.int64), ("resid", float), ("iters", np.int64),
+                                                               ("status", np.int64), ("tail", float), ("floq", float))}
+    cols["floq"][:] = np.nan
+    coefs = []
+    upstream_ok = np.ones(B, bool)
+    for j in range(N):
+        c, k, rn, it, st, tl = solve_oscillator(F, cf[j], mu[j], wp, D, K_min, K_max, tol, tol_k, max_iter)
+        coefs.append(c)
+        st = np.where(upstream_ok, st, INPUT_NOT_CONVERGED)
+        upstream_ok &= st == OK
+        for name, v in (("k", k), ("resid", rn), ("iters", it), ("status", st), ("tail", tl)):
+            cols[name][:, j] = v
+        good = np.isfinite(c).all(axis=1)
+        if stability == 1:
+            cols["floq"][good, j] = floquet_bound(c[good], cf[j], mu[j])
+        elif stability == 2:
+            cols["floq"][good, j] = hill_max_real(c[good], cf[j], mu[j], wp[good], D[good])
+        F = kappa * np.nan_to_num(c, nan=0.0) if not good.all() else kappa * c
+        F[~good] = np.nan
+        if progress is not None:
+            progress(j + 1, N)
+    K = max((c.shape[-1] - 1) // 2 for c in coefs)
+    coef = np.stack([pad(c, K) for c in coefs], axis=1)
+    return coef, cols["k"], cols["resid"], cols["iters"], cols["status"], cols["tail"], cols["floq"]

@@ -31,12 +31,37 @@ import numpy as np
 from numba import njit
 
 from ..status import INPUT_NOT_CONVERGED, NON_FINITE, OK, TIME_BUDGET, VERIFY_FAILED
-from .coefficients import floquet_bound, mean_field_guess, threaded, trimmed_k
+from .coefficients import threaded
 
 TWO_PI = 2.0 * np.pi
 #: Rounding noise per sqrt(step) of fixed-step integration, relative to the largest component
 #: (measured: 1e-15..6e-14 of the largest after 1e3..1e4 steps per window).
 ROUNDING_FLOOR = 2e-16
+
+
+@njit(cache=True, nogil=True)
+def _trimmed_k(c, floor):
+    """Smallest K' keeping every |c_n| > floor max|c|."""
+    K = (c.size - 1) // 2
+    cmax = 0.0
+    for v in c:
+        cmax = max(cmax, abs(v))
+    k = K
+    while k > 0 and abs(c[K - k]) <= floor * cmax and abs(c[K + k]) <= floor * cmax:
+        k -= 1
+    return k
+
+
+@njit(cache=True, nogil=True)
+def _start(F, w, mu, wp, D):
+    """Initial state: each input component's response with the damping of a strongly driven oscillator at CF,
+    ``c_n = F_n / (a_n + |F_n|^(2/3))`` (linear where the detuning dominates), summed at t = 0."""
+    K = (F.size - 1) // 2
+    u = 0j
+    for i in range(F.size):
+        a = 1j * ((wp + (i - K) * D) / w - 1.0) - mu
+        u += F[i] / (a + abs(F[i]) ** (2.0 / 3.0))
+    return u
 
 
 @njit(cache=True, nogil=True)
@@ -260,13 +285,10 @@ def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, min_steps, verify):
     empty = np.full(1, np.nan + 0j)  # nothing was integrated: no value to report
     if TWO_PI / abs(D) > max_time:
         return empty, TIME_BUDGET, np.inf, 0.0, 0, np.nan
-    M = step_count(F, w, mu, wp, D, c_h, min_steps)
-    guess, good = mean_field_guess(F, max((F.size - 1) // 2, 1), w, mu, wp, D)
-    if not good:
+    u = _start(F, w, mu, wp, D)
+    if not np.isfinite(u):
         return empty, NON_FINITE, np.inf, 0.0, 0, np.nan
-    u = 0j
-    for v in guess:
-        u += v
+    M = step_count(F, w, mu, wp, D, c_h, min_steps)
     c, st, change, t, steps, u = _settle(u, F, w, mu, wp, D, M, rtol, 0.0, max_time, 0)
     step_change = np.nan
     if verify and st == OK:
@@ -290,8 +312,8 @@ def td_batch(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps, 
     each driven by the converged periodic output of the one before.
 
     Returns coefficients (B, N, 2 K_out + 1) in the probe frame, status (B, N), change (B, N), simulated time
-    (B, N), steps (B, N), the half-step change (B, N; NaN unless ``verify``), harmonics resolved (B, N) and the
-    Floquet bound (B, N) of the coefficients found.
+    (B, N), steps (B, N), the half-step change (B, N; NaN unless ``verify``) and the harmonics resolved (B, N).
+    Downstream of a failed oscillator the status is ``input_not_converged``.
     """
     B = f.size
     N = cf.size
@@ -302,7 +324,6 @@ def td_batch(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps, 
     steps = np.zeros((B, N), dtype=np.int64)
     step_change = np.zeros((B, N))
     k_res = np.zeros((B, N), dtype=np.int64)
-    floq = np.zeros((B, N))
     for b in range(B):
         F = np.zeros(3, dtype=np.complex128)
         F[1] = f[b]
@@ -316,7 +337,7 @@ def td_batch(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps, 
                 n = i - Kc
                 if -K_out <= n <= K_out:
                     coef[b, j, n + K_out] = c[i]
-            if st == OK and not upstream_ok:
+            if not upstream_ok:
                 st = INPUT_NOT_CONVERGED
             if st != OK:
                 upstream_ok = False
@@ -326,12 +347,11 @@ def td_batch(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps, 
             steps[b, j] = stp
             step_change[b, j] = sc
             k_res[b, j] = Kc
-            floq[b, j] = floquet_bound(c, cf[j], mu[j])
-            k = trimmed_k(c, 0, 1e-16)  # drop harmonics below rounding before building the next forcing table
+            k = _trimmed_k(c, 1e-16)  # drop harmonics below rounding before building the next forcing table
             F = np.empty(2 * k + 1, dtype=np.complex128)
             for i in range(2 * k + 1):
                 F[i] = kappa * c[Kc - k + i]
-    return coef, status, change, sim_t, steps, step_change, k_res, floq
+    return coef, status, change, sim_t, steps, step_change, k_res
 
 
 def td_two_tone(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps, verify, progress=None):
