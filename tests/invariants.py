@@ -1,4 +1,4 @@
-"""Invariants of DESIGN Sec. 5 evaluated on computed spectra (shared by the solver tests)."""
+"""Invariants of docs/numerics.md Secs. 2.2-2.3 evaluated on computed spectra (shared by the solver tests)."""
 
 import numpy as np
 

@@ -1,4 +1,4 @@
-"""The exact single-tone cascade (DESIGN Sec. 2) is the first oracle: check it against Eq. 1 itself."""
+"""The exact single-tone cascade (docs/numerics.md Sec. 2.4) is the first oracle: check it against Eq. 1 itself."""
 
 import numpy as np
 import pytest

@@ -75,6 +75,7 @@ def steady(
 
     from .steady import steady_state
     from .stimulus import TwoTone
+    from .units import CONVENTION_LABEL, DB, HZ, LEVEL_UNITS, RAD_S
 
     cochlea = model.cochlea()
     stim = TwoTone(_levels(probe_db, "--probe-db"), _levels(sup_db, "--sup-db"), sup_ratio,
@@ -104,13 +105,13 @@ def steady(
         "status": [[Status(int(s)).name.lower() for s in row] for row in ds.status.values.reshape(-1, cochlea.n)],
         "converged": ds.converged.values.tolist(), "stable": ds.stable.values.tolist(),
         "problems": ds.attrs["problems"],
-        "units": {"probe_db": "dB SPL", "sup_db": "dB SPL", "probe_rad_s": "rad/s", "probe_hz": "Hz",
-                  "sup_rad_s": "rad/s", "sup_hz": "Hz", "cf_rad_s": "rad/s", "cf_hz": "Hz",
+        "units": {"probe_db": LEVEL_UNITS, "sup_db": LEVEL_UNITS, "probe_rad_s": RAD_S, "probe_hz": HZ,
+                  "sup_rad_s": RAD_S, "sup_hz": HZ, "cf_rad_s": RAD_S, "cf_hz": HZ,
                   "probe_amplitude": ds.probe_amplitude.attrs["units"],
                   "suppressor_amplitude": ds.suppressor_amplitude.attrs["units"],
                   "dp_2fp_minus_fs_amplitude": ds.probe_amplitude.attrs["units"],
                   "probe_alone": ds.probe_alone.attrs["units"],
-                  "suppression_db": "dB (20 log10 A / A_alone, amplitude convention)"},
+                  "suppression_db": f"{DB} (20 log10 A / A_alone, {CONVENTION_LABEL['amplitude']})"},
     }
     if as_json:
         typer.echo(json.dumps(record))
@@ -238,6 +239,7 @@ def theory(
     import numpy as np
 
     from . import theory as th
+    from .units import CONVENTION_LABEL, LEVEL_UNITS
 
     lev = np.atleast_1d(parse_range(sup_db, "--sup-db"))
     if lev.size < 2:
@@ -255,10 +257,13 @@ def theory(
         "asymptotic_slope_exact_amplitude_db": exact["amplitude"],
         "slope_fit_range_db": approx["range"], "slope_fit_points": approx["n_points"],
         "approximation": ds.attrs["approximation"],
-        "units": {"sup_db": "dB SPL", "probe_db": "dB SPL", "probe_amplitude_exact": ds.probe_exact.attrs["units"],
+        "units": {"sup_db": LEVEL_UNITS, "probe_db": LEVEL_UNITS,
+                  "probe_amplitude_exact": ds.probe_exact.attrs["units"],
                   "probe_amplitude_approx": ds.probe_approx.attrs["units"],
-                  "asymptotic_slope_approx": "dB/dB (paper convention, 10 log10 A)",
-                  "asymptotic_slope_approx_amplitude_db": "dB/dB (amplitude convention, 20 log10 A)"},
+                  "asymptotic_slope_approx": f"dB/dB ({CONVENTION_LABEL['paper']})",
+                  "asymptotic_slope_exact": f"dB/dB ({CONVENTION_LABEL['paper']})",
+                  "asymptotic_slope_approx_amplitude_db": f"dB/dB ({CONVENTION_LABEL['amplitude']})",
+                  "asymptotic_slope_exact_amplitude_db": f"dB/dB ({CONVENTION_LABEL['amplitude']})"},
     }
     if as_json:
         typer.echo(json.dumps(record))

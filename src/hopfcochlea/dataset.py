@@ -15,7 +15,7 @@ from .model import Cochlea
 from .solvers.single_tone import single_tone_cascade
 from .status import OK, UNSTABLE, flag_attrs
 from .stimulus import GRID_DIMS, Tones, TwoTone
-from .units import AMPLITUDE_UNITS, CONVENTION_LABEL, db_spl_to_amplitude, relative_db
+from .units import AMPLITUDE_UNITS, CONVENTION_LABEL, DB, HZ, LEVEL_UNITS, RAD_S, db_spl_to_amplitude, relative_db
 
 #: name -> (long_name, units, fill, reason) of the per-(point, oscillator) diagnostics; ``fill`` is what a
 #: method that does not produce the value stores, ``reason`` says which method produces it.
@@ -107,7 +107,7 @@ def two_tone(cochlea: Cochlea, stimulus: TwoTone, wp: float, solved: dict, setti
     ds["suppression_db"] = xr.apply_ufunc(relative_db, ds.probe_amplitude, ds.probe_alone,
                                           kwargs={"convention": "amplitude"})
     ds["suppression_db"].attrs = {"long_name": "20 log10(A_j / A_j of the probe alone); negative = suppressed",
-                                  "units": "dB", "convention": CONVENTION_LABEL["amplitude"]}
+                                  "units": DB, "convention": CONVENTION_LABEL["amplitude"]}
     for name, var in diagnostics(solved, (*grid, N), dims).items():
         ds[name] = var
     ds = ds.assign_coords(_coords(cochlea, stimulus, wp, K))
@@ -127,18 +127,18 @@ def _coords(cochlea: Cochlea, stimulus: TwoTone, wp: float, K: int) -> dict:
     coords = {
         "sup_ratio": (rdim, ratio, {"long_name": "suppressor / probe frequency ratio w_s / w_p", "units": "1"}),
         "probe_db": (("probe_db",) if axes["probe_db"].ndim else (), axes["probe_db"],
-                     {"long_name": "probe level", "units": "dB SPL"}),
+                     {"long_name": "probe level", "units": LEVEL_UNITS}),
         "sup_db": (("sup_db",) if axes["sup_db"].ndim else (), axes["sup_db"],
-                   {"long_name": "suppressor level (-inf: no suppressor)", "units": "dB SPL"}),
+                   {"long_name": "suppressor level (-inf: no suppressor)", "units": LEVEL_UNITS}),
         "component": ("component", n, {"long_name": "intermodulation index n (frequency w_p + n (w_s - w_p))",
                                        "units": "1"}),
-        "component_rad_s": ((*rdim, "component"), comp, {"long_name": "frequency of component n", "units": "rad/s"}),
+        "component_rad_s": ((*rdim, "component"), comp, {"long_name": "frequency of component n", "units": RAD_S}),
         "component_hz": ((*rdim, "component"), comp / (2 * np.pi), {"long_name": "frequency of component n",
-                                                                     "units": "Hz"}),
-        "sup_rad_s": (rdim, ratio * wp, {"long_name": "suppressor frequency w_s", "units": "rad/s"}),
-        "sup_hz": (rdim, ratio * wp / (2 * np.pi), {"long_name": "suppressor frequency", "units": "Hz"}),
-        "probe_rad_s": ((), wp, {"long_name": "probe frequency w_p", "units": "rad/s"}),
-        "probe_hz": ((), wp / (2 * np.pi), {"long_name": "probe frequency", "units": "Hz"}),
+                                                                     "units": HZ}),
+        "sup_rad_s": (rdim, ratio * wp, {"long_name": "suppressor frequency w_s", "units": RAD_S}),
+        "sup_hz": (rdim, ratio * wp / (2 * np.pi), {"long_name": "suppressor frequency", "units": HZ}),
+        "probe_rad_s": ((), wp, {"long_name": "probe frequency w_p", "units": RAD_S}),
+        "probe_hz": ((), wp / (2 * np.pi), {"long_name": "probe frequency", "units": HZ}),
     }
     coords.update(cochlea.coords())
     return {k: xr.Variable(d, v, a) for k, (d, v, a) in coords.items()}
@@ -156,8 +156,8 @@ def tones(cochlea: Cochlea, stim: Tones, response: np.ndarray, solved: dict, set
         ds[name] = var
     coords = {
         "tone": ("tone", np.arange(stim.n_tones), {"long_name": "tone index", "units": "1"}),
-        "tone_rad_s": ("tone", stim.freq_rad_s, {"units": "rad/s", "long_name": "tone frequency"}),
-        "tone_hz": ("tone", stim.freq_rad_s / (2 * np.pi), {"units": "Hz", "long_name": "tone frequency"}),
+        "tone_rad_s": ("tone", stim.freq_rad_s, {"units": RAD_S, "long_name": "tone frequency"}),
+        "tone_hz": ("tone", stim.freq_rad_s / (2 * np.pi), {"units": HZ, "long_name": "tone frequency"}),
         "tone_amplitude": ("tone", stim.amplitude, {"units": AMPLITUDE_UNITS, "long_name": "tone amplitude a_k"}),
         "tone_phase_rad": ("tone", stim.phase_rad, {"units": "rad", "long_name": "tone phase phi_k"}),
     }

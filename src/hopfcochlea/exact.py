@@ -16,15 +16,24 @@ from numpy.typing import ArrayLike
 from .errors import InputError, SelfOscillationError
 from .model import Cochlea
 from .solvers.single_tone import single_tone_cascade
-from .units import AMPLITUDE_UNITS, db_spl_to_amplitude
+from .units import AMPLITUDE_UNITS, HZ, LEVEL_UNITS, RAD_S, db_spl_to_amplitude
 
 
-def single_tone_response(cochlea: Cochlea, freq_rad_s: ArrayLike, level_db: ArrayLike) -> xr.Dataset:
-    """Steady response of every oscillator to one tone, on the grid ``level_db x freq_rad_s``.
+def single_tone_response(cochlea: Cochlea, freq_rad_s: ArrayLike | None = None, level_db: ArrayLike | None = None,
+                         *, freq_hz: ArrayLike | None = None) -> xr.Dataset:
+    """Steady response of every oscillator to one tone, on the grid ``level_db x freq_rad_s``; give the
+    frequency in rad/s (``freq_rad_s``) or in Hz (``freq_hz``).
 
     Returns ``response`` (complex u_j) and ``amplitude`` (R_j = |u_j|) with dims
-    ``(level_db, freq_rad_s, oscillator)`` (scalar arguments stay scalar coordinates).
+    ``(level_db, freq_rad_s, oscillator)`` and the coordinate ``freq_hz`` (scalar arguments stay scalar
+    coordinates).
     """
+    if (freq_rad_s is None) == (freq_hz is None):
+        raise InputError("single_tone_response: give exactly one of freq_rad_s or freq_hz")
+    if level_db is None:
+        raise InputError("level_db: give the tone level(s) in dB SPL")
+    if freq_hz is not None:
+        freq_rad_s = 2.0 * np.pi * np.asarray(freq_hz, dtype=float)
     if cochlea.self_oscillating:
         raise SelfOscillationError("mu > 0: a self-oscillating oscillator has no unique single-tone steady state")
     w = np.asarray(freq_rad_s, dtype=float)
@@ -40,10 +49,10 @@ def single_tone_response(cochlea: Cochlea, freq_rad_s: ArrayLike, level_db: Arra
                       {"long_name": "complex steady amplitude u_j (z_j = u_j e^{i w t})", "units": AMPLITUDE_UNITS}),
          "amplitude": (("level_db", "freq_rad_s", "oscillator"), np.abs(u),
                        {"long_name": "response amplitude R_j = |z_j|", "units": AMPLITUDE_UNITS})},
-        coords={"level_db": ("level_db", np.atleast_1d(lev), {"units": "dB SPL"}),
-                "freq_rad_s": ("freq_rad_s", np.atleast_1d(w), {"units": "rad/s"}),
-                "oscillator": cochlea.oscillator,
-                "cf_rad_s": ("oscillator", cochlea.cf_rad_s, {"units": "rad/s"}),
+        coords={"level_db": ("level_db", np.atleast_1d(lev), {"units": LEVEL_UNITS}),
+                "freq_rad_s": ("freq_rad_s", np.atleast_1d(w), {"units": RAD_S, "long_name": "tone frequency"}),
+                "freq_hz": ("freq_rad_s", np.atleast_1d(w) / (2 * np.pi), {"units": HZ, "long_name": "tone frequency"}),
+                **{k: xr.Variable(*v) for k, v in cochlea.coords().items()},
                 "input_amplitude": ("level_db", np.atleast_1d(db_spl_to_amplitude(lev)), {"units": AMPLITUDE_UNITS})},
         attrs={**cochlea.attrs(), "method": "exact single-tone cascade (docs/numerics.md Sec. 2.4)"},
     )

@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike
 
 from ._version import __version__
 from .errors import InputError
+from .units import HZ, RAD_S
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -137,7 +138,7 @@ class Cochlea:
         """The per-oscillator coordinates of every result: ``oscillator``, ``cf_rad_s``, ``cf_hz``, ``mu``."""
         return {
             "oscillator": ("oscillator", self.oscillator, {"long_name": "oscillator j (1 = base)", "units": "1"}),
-            "cf_rad_s": ("oscillator", self.cf_rad_s, {"long_name": "characteristic frequency w_j", "units": "rad/s"}),
-            "cf_hz": ("oscillator", self.cf_hz, {"long_name": "characteristic frequency w_j / 2 pi", "units": "Hz"}),
+            "cf_rad_s": ("oscillator", self.cf_rad_s, {"long_name": "characteristic frequency w_j", "units": RAD_S}),
+            "cf_hz": ("oscillator", self.cf_hz, {"long_name": "characteristic frequency w_j / 2 pi", "units": HZ}),
             "mu": ("oscillator", self.mu, {"long_name": "bifurcation parameter mu_j (Eq. 1)", "units": "1"}),
         }

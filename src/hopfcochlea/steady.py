@@ -31,6 +31,7 @@ from .solvers.coefficients import floquet_bound
 from .status import OK, TIME_BUDGET, VERIFY_FAILED
 from .status import summary as status_summary
 from .stimulus import Tones, TwoTone
+from .units import HZ, RAD_S
 
 METHODS = ("auto", "hb", "time")
 STABILITY = {"none": 0, "bound": 1, "hill": 2}
@@ -286,8 +287,8 @@ def _tones_via_two_tone(cochlea: Cochlea, stim: Tones, opts: Options, progress) 
     ds["spectrum"] = (("oscillator", "component"), spec, {"long_name": "complex amplitude c_{j,n} at w_0 + n "
                                                           "(w_1 - w_0)", "units": ds.response.attrs["units"]})
     return ds.assign_coords(component=("component", n),
-                            component_rad_s=("component", wp + D * n, {"units": "rad/s"}),
-                            component_hz=("component", (wp + D * n) / (2 * np.pi), {"units": "Hz"}))
+                            component_rad_s=("component", wp + D * n, {"units": RAD_S}),
+                            component_hz=("component", (wp + D * n) / (2 * np.pi), {"units": HZ}))
 
 
 def _tones_quasi(cochlea: Cochlea, stim: Tones, opts: Options, progress) -> xr.Dataset:

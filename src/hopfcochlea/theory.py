@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike
 from .errors import InputError
 from .solvers.cubic import cubic_root
 from .solvers.two_mode import two_mode_array
-from .units import AMPLITUDE_UNITS, db_factor, db_spl_to_amplitude
+from .units import AMPLITUDE_UNITS, LEVEL_UNITS, db_factor, db_spl_to_amplitude
 
 #: Asymptotic slopes of 10 log10 A_probe vs suppressor level implied by the approximations (paper convention).
 THEORY_SLOPES = {"LSS": -1.0, "HSS": -1.0 / 3.0}
@@ -72,7 +72,7 @@ def single_oscillator(probe_db: ArrayLike, sup_db: ArrayLike, sup_ratio: float, 
         {"A": (dims, A, {"long_name": "probe response (two-mode ansatz, exact)", "units": units}),
          "B": (dims, B, {"long_name": "suppressor response (two-mode ansatz, exact)", "units": units}),
          "n_solutions": (dims, n, {"long_name": "real solutions of the two-mode equations"})},
-        coords={"probe_db": ("probe_db", lp, {"units": "dB SPL"}), "sup_db": ("sup_db", ls, {"units": "dB SPL"})},
+        coords={"probe_db": ("probe_db", lp, {"units": LEVEL_UNITS}), "sup_db": ("sup_db", ls, {"units": LEVEL_UNITS})},
         attrs={"sup_ratio": float(sup_ratio), "cf_over_probe": float(cf_over_probe), "mu": float(mu),
                "model": "one Stuart-Landau oscillator, two-mode ansatz (Ouchi & Nakao Eqs. 5-7)"},
     )
@@ -141,7 +141,7 @@ def probe_response(probe_db: float, sup_db: ArrayLike, sup_ratio: float, mu: flo
         "sup_approx": ("sup_db", b_ap, {"long_name": f"B_probe, paper approximation ({approx})", "units": units}),
         "n_solutions": ("sup_db", n, {"long_name": "real solutions of the two-mode equations"}),
     })
-    return xr.Dataset(data, coords={"sup_db": ("sup_db", lev, {"units": "dB SPL"})},
+    return xr.Dataset(data, coords={"sup_db": ("sup_db", lev, {"units": LEVEL_UNITS})},
                       attrs={"sup_ratio": ratio, "side": side, "approximation": approx, "probe_db": probe_db, "mu": mu,
                              "model": "two-oscillator reduction, Ouchi & Nakao Sec. IV"})
 

@@ -296,15 +296,18 @@ def all_claims(res: dict, missing: dict) -> list[Claim]:
 
 
 def findings_markdown(found: list[Claim]) -> str:
-    """The summary the README quotes (generated, so that it can never disagree with ``claims.json``)."""
+    """The summary the README quotes: one line per claim with its verdict and measured value, the failing ones
+    with what was measured (generated, so that it can never disagree with ``claims.json``)."""
     held = sum(c.holds for c in found)
-    unmeasurable = [c for c in found if not c.measurable]
-    failing = [c for c in found if c.measurable and not c.holds]
+    unmeasurable = sum(not c.measurable for c in found)
     lines = [f"{held} of {len(found)} claims hold on the computed data"
-             + (f" ({len(unmeasurable)} not measurable)" if unmeasurable else "") + "."]
-    if failing:
-        lines.append("Those that do not:")
-        lines += [f"- {c.claim}: measured {_fmt(c.measured)}, expected {c.expected} ({c.quantity})." for c in failing]
+             + (f" ({unmeasurable} not measurable)" if unmeasurable else "") + ":", ""]
+    for c in found:
+        verdict = "holds" if c.holds else ("not measurable" if not c.measurable else "**does not hold**")
+        line = f"- {verdict}: {c.claim}; measured {_fmt(c.measured)}, expected {c.expected}"
+        if c.measurable and not c.holds:
+            line += f" ({c.quantity})"
+        lines.append(line + ".")
     return "\n".join(lines) + "\n"
 
 

@@ -12,7 +12,7 @@ from ..errors import InputError
 from ..model import Cochlea
 from ..steady import steady_state
 from ..stimulus import TwoTone
-from ..units import CONVENTION_LABEL, relative_db
+from ..units import CONVENTION_LABEL, DB, relative_db
 
 #: Suppressor level of the reference response A_{j,30dB} (paper, Sec. III).
 REFERENCE_DB = 30.0
@@ -42,7 +42,7 @@ def relative_to_reference(da: xr.DataArray, reference_db: float = REFERENCE_DB,
     out = xr.apply_ufunc(relative_db, da, ref, kwargs={"convention": convention})
     factor = "10" if convention == "paper" else "20"
     out.attrs = {"long_name": f"{factor} log10({da.name} / {da.name} at {reference_db:g} dB SPL)",
-                 "units": "dB", "convention": CONVENTION_LABEL[convention], "reference_db": reference_db}
+                 "units": DB, "convention": CONVENTION_LABEL[convention], "reference_db": reference_db}
     return out
 
 

@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike
 from ..model import Cochlea
 from ..steady import steady_state
 from ..stimulus import TwoTone
-from ..units import AMPLITUDE_UNITS
+from ..units import AMPLITUDE_UNITS, LEVEL_UNITS
 
 LEVELS = tuple(float(v) for v in range(0, 81, 2))
 
@@ -38,7 +38,7 @@ def compute(cochlea: Cochlea | None = None, levels_db: ArrayLike = LEVELS, fixed
                                         "units": units}),
          "dp_vs_f2": ("level_db", dp2, {"long_name": f"|2w1-w2| at oscillator {j}, f1 at {fixed_db:g} dB SPL",
                                         "units": units})},
-        coords={"level_db": ("level_db", lev, {"units": "dB SPL", "long_name": "level of the varied primary"})},
+        coords={"level_db": ("level_db", lev, {"units": LEVEL_UNITS, "long_name": "level of the varied primary"})},
         attrs={"ratio": ratio, "fixed_db": fixed_db, "probe_oscillator": j, "dp_rad_s":
                float((2.0 - ratio) * vary_f1.probe_rad_s), "figure": "distortion-product growth (not in the paper)",
                "problems": problems or "none"},
