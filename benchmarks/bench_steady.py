@@ -2,9 +2,11 @@
 
     python benchmarks/bench_steady.py [--skip-ivp] [--ivp-time 1.6]
 
-All numbers come from one run on one machine: harmonic balance (kernel and full API call), the time-domain
+All numbers come from one run on one machine: harmonic balance (solver and full API call), the time-domain
 engine, scipy.integrate.solve_ivp (DOP853, rtol 1e-8) on the same chain integrated to steady state and
-demodulated over one common period, the Fig. 3 grid, and ``hopfcochlea reproduce`` cold and warm.
+demodulated over one common period, the Fig. 3 grid, the peak memory of a 100 x 100 x 10 grid, the CLI's start,
+and ``hopfcochlea reproduce`` cold (a fresh, empty numba cache directory) and warm, ``--repeat`` times each,
+alternating, reported as min-max ranges.
 """
 
 from __future__ import annotations
@@ -62,6 +64,12 @@ def ivp_point(c: Cochlea, t_end: float) -> tuple[float, np.ndarray, np.ndarray]:
     return elapsed, np.abs(u.mean(axis=1)), np.abs((u * ph).mean(axis=1))
 
 
+def shown(t: float | tuple[float, float]) -> str:
+    if isinstance(t, tuple):
+        return f"{shown(t[0])} - {shown(t[1])}"
+    return f"{t * 1e3:.3g} ms" if t < 1 else f"{t:.3g} s"
+
+
 def reproduce_time(args: list[str], cache: str) -> float:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache)
     exe = str(Path(sys.executable).with_name("hopfcochlea"))
@@ -75,6 +83,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--skip-ivp", action="store_true", help="skip the (slow) solve_ivp reference")
     ap.add_argument("--ivp-time", type=float, default=1.6, help="simulated seconds for solve_ivp (steady by ~1.5 s)")
+    ap.add_argument("--repeat", type=int, default=3, help="cold/warm reproduce pairs")
     opts = ap.parse_args()
     c = Cochlea.paper()
     stim = TwoTone(PROBE_DB, SUP_DB, RATIO)
@@ -84,13 +93,13 @@ def main() -> None:
     wp = float(c.cf_rad_s[4])
     arrs = (np.full((1, 1), wp), np.full((1, 1), (RATIO - 1) * wp), np.full((1, 1), db_spl_to_amplitude(PROBE_DB) + 0j),
             np.full((1, 1), db_spl_to_amplitude(SUP_DB) + 0j))
-    t_kernel = best_of(lambda: hb.solve_lines(c.cf_rad_s, c.mu, 1.0, *arrs, 4, 256, 1e-14, 1e-13, 60, 1), 200)
+    t_kernel = best_of(lambda: hb.solve(c.cf_rad_s, c.mu, 1.0, *(a.ravel() for a in arrs), 4, 256, 1), 50)
     t_api = best_of(lambda: steady_state(c, stim, method="hb"), 50)
     steady_state(c, stim, method="time")
     t_td = best_of(lambda: steady_state(c, stim, method="time"), 5)
     td = steady_state(c, stim, method="time")
     err_td = float(np.max(np.abs(td.probe_amplitude / ref.probe_amplitude - 1)))
-    rows += [("one steady state (paper chain, 10 osc.): HB kernel", t_kernel, "residual <= 1e-14"),
+    rows += [("one steady state (paper chain, 10 osc.): HB solver (numpy)", t_kernel, "residual <= 1e-14"),
              ("one steady state: HB via steady_state() (Dataset built)", t_api, ""),
              ("one steady state: time-domain engine, rtol 1e-6", t_td, f"max rel. dev. of A_j from HB {err_td:.1e}")]
     if not opts.skip_ivp:
@@ -107,17 +116,35 @@ def main() -> None:
     t_grid_td = best_of(lambda: steady_state(c, grid5, method="time"), 1)
     rows.append(("Fig. 3 grid, 5 dB steps (60 points), time domain", t_grid_td, ""))
 
-    with tempfile.TemporaryDirectory() as cache:
-        rows.append(("hopfcochlea reproduce (1 dB steps), cold: empty numba cache", reproduce_time([], cache), ""))
-        rows.append(("hopfcochlea reproduce (1 dB steps), warm", reproduce_time([], cache), ""))
+    code = ("import numpy as np, resource, time, hopfcochlea as hc; t = time.perf_counter();"
+            "ds = hc.steady_state(hc.Cochlea.paper(), hc.TwoTone(30, np.linspace(30, 100, 100), "
+            "np.geomspace(0.1, 10, 101)[np.r_[0:50, 51:101]]), strict=False);"
+            "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, ds.sizes['component'])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    rows.append(("100 x 100 grid (ratios 0.1-10 x 30-100 dB SPL) x 10 osc., HB, fresh process", float(out[0]),
+                 f"peak RSS {int(out[1]) / 1024:.0f} MB, K up to {(int(out[2]) - 1) // 2}"))
+    exe = str(Path(sys.executable).with_name("hopfcochlea"))
+    t_help = best_of(lambda: subprocess.run([exe, "--help"], check=True, capture_output=True), 5)
+    rows.append(("hopfcochlea --help (start-up)", t_help, "median of 5"))
+
+    cold, warm = [], []
+    with tempfile.TemporaryDirectory() as base:
+        for i in range(opts.repeat):
+            cache = str(Path(base) / f"cache{i}")  # a fresh numba cache: nothing compiled yet
+            cold.append(reproduce_time([], cache))
+            warm.append(reproduce_time([], cache))
+        rows.append(("hopfcochlea reproduce (1 dB steps), cold: empty numba cache", (min(cold), max(cold)),
+                     f"{opts.repeat} runs"))
+        rows.append(("hopfcochlea reproduce (1 dB steps), warm", (min(warm), max(warm)), f"{opts.repeat} runs; "
+                     f"cold/warm {min(c / w for c, w in zip(cold, warm, strict=True)):.2f}-"
+                     f"{max(c / w for c, w in zip(cold, warm, strict=True)):.2f}"))
         rows.append(("hopfcochlea reproduce --method time --levels 30:100:5, warm",
                      reproduce_time(["--method", "time", "--levels", "30:100:5"], cache), ""))
 
     print(f"machine: {os.cpu_count()} cores; python {sys.version.split()[0]}\n")
     print("| task | time | note |\n|---|---|---|")
     for name, t, note in rows:
-        shown = f"{t * 1e3:.3g} ms" if t < 1 else f"{t:.3g} s"
-        print(f"| {name} | {shown} | {note} |")
+        print(f"| {name} | {shown(t)} | {note} |")
     if not opts.skip_ivp:
         print(f"\nspeed-up over solve_ivp: HB kernel {t_ivp / t_kernel:.3g}x, HB API {t_ivp / t_api:.3g}x, "
               f"time domain {t_ivp / t_td:.3g}x")

@@ -163,7 +163,8 @@ def test_progress_callback_follows_the_grid(paper):
     calls = []
     st = TwoTone(30.0, np.arange(30.0, 101.0, 10.0), [8.0, 0.125])
     ds = steady_state(paper, st, method="time", progress=lambda done, total: calls.append((done, total)))
-    assert calls[-1] == (16, 16) and all(a <= b for (a, _), (b, _) in zip(calls, calls[1:], strict=False))
+    # (point, oscillator) solves: 16 points x 10 oscillators
+    assert calls[-1] == (160, 160) and all(a <= b for (a, _), (b, _) in zip(calls, calls[1:], strict=False))
     ref = steady_state(paper, st, method="hb")
     assert np.max(np.abs(ds.probe_amplitude / ref.probe_amplitude - 1)).item() < 1e-6
 

@@ -2,7 +2,7 @@
 
 ``steady_state(cochlea, stimulus, method)`` picks one:
 
-* ``"hb"`` — harmonic balance (``solvers.harmonic_balance``), exact to ~1e-13 for one or two tones;
+* ``"hb"`` — harmonic balance (``solvers.harmonic_balance``), exact to ~1e-14 for one or two tones;
 * ``"time"`` — the compiled time-domain engine (``solvers.time_domain``; three or more tones:
   ``solvers.quasi_periodic``);
 * ``"auto"`` — harmonic balance for one or two tones, the time domain otherwise.
@@ -66,7 +66,7 @@ class Options:
                "stability": _STABILITY_TEXT[self.stability], "verify_harmonics": int(self.verify_harmonics),
                "verify_step": int(self.verify_step)}
         if self.path == "hb":
-            out.update(method_long="harmonic balance (Newton, exact Jacobian; solves to ~1e-13 whatever rtol)",
+            out.update(method_long="harmonic balance (Newton, exact Jacobian; solves to ~1e-14 whatever rtol)",
                        min_harmonics=self.k_min, max_harmonics=self.k_max)
         else:
             out.update(method_long="time domain (Lawson RK4, " + ("oscillator by oscillator, DFT over whole periods)"
@@ -145,7 +145,7 @@ def steady_state(
     ----------
     method : ``"auto"``, ``"hb"`` or ``"time"`` (any case).
     rtol : relative tolerance of the time domain (its step and steady-state test). Harmonic balance always
-        solves to ~1e-13 and records ``rtol`` only.
+        solves to ~1e-14 and records ``rtol`` only.
     stability : ``"bound"`` (default) reports the rigorous contraction bound ``-w_j (|mu_j| + min_t |u_j|^2)`` on
         the Floquet exponents' real parts (any method), ``"hill"`` the largest real part of the exponents from
         the Hill matrix (harmonic balance only), ``"none"`` skips it. Either gives ``stable``.
@@ -153,7 +153,7 @@ def steady_state(
         or is unstable; with ``strict=False`` such points are returned flagged (``status``, ``converged``).
     max_time_s : simulated-time budget per oscillator of the time domain (default 30 s; time domain only).
     min_harmonics, max_harmonics : range of K harmonic balance may use (default 4..256; it starts at
-        ``min_harmonics`` and doubles K until the out-of-band estimate is below 1e-13 of the largest coefficient).
+        ``min_harmonics`` and doubles K until the out-of-band estimate is below 1e-15 of the largest coefficient).
     verify_harmonics : harmonic balance: solve every point again with twice the harmonics and report the
         largest change of any coefficient (``doubling_change``, relative to the oscillator's largest);
         points that change by more than 1e-10 get status ``verify_failed``.
@@ -162,7 +162,8 @@ def steady_state(
         their discretisation error at the original step); the finer result is returned, and points whose
         estimate exceeds ``rtol`` get status ``verify_failed``.
     progress : ``True`` shows a rich progress bar; a callable ``progress(done, total)`` is called instead
-        (harmonic balance: oscillators; time domain: points; three or more tones: simulated seconds).
+        (harmonic balance: oscillators; time domain: (point, oscillator) solves; three or more tones: simulated
+        seconds).
 
     An option that does not apply to the path taken raises :class:`InputError` naming it.
     Returns, for two tones, a Dataset with ``probe_amplitude`` and ``suppressor_amplitude`` (A_j, B_j), their

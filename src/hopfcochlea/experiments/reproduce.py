@@ -37,9 +37,17 @@ def _write_text(path: Path, text: str) -> Path:
     return path
 
 
-def _raise_if_flagged(ds: xr.Dataset, written: list[Path]) -> None:
+def _keep_solved(res: dict, name: str, ds: xr.Dataset, out: Path, what: str, plot: Callable,
+                 save_png: Callable) -> list[Path]:
+    """Write the solves of one step (even if flagged: nothing computed is lost); a flagged result is not drawn
+    or used for claims, which then say why (``res["missing"]``), and the step raises :class:`NotConvergedError`."""
+    path = to_netcdf(ds, out / f"{name}.nc")
     if ds.attrs.get("problems", "none") != "none":
-        raise NotConvergedError(f"{ds.attrs['problems']} (flagged data kept in {written[0].name})")
+        res.setdefault("missing", {})[name] = f"{what} did not converge ({ds.attrs['problems']})"
+        raise NotConvergedError(f"{ds.attrs['problems']} (flagged data kept in {path.name})")
+    res[name] = ds
+    save_png(plot, (ds,), out / f"{name}.png")
+    return [path]
 
 
 def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: int = 5,
@@ -57,13 +65,7 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
     def do_fig3(res: dict, out: Path, save_png: Callable) -> list[Path]:
         ds = fig3.compute(cochlea, levels, PAPER_RATIOS, probe_db=probe_db, probe_oscillator=probe_oscillator,
                           method=method, strict=False, progress=progress)
-        paths = [to_netcdf(ds, out / "fig3.nc")]  # kept even if flagged: nothing computed is lost
-        res.setdefault("missing", {})["fig3"] = f"Fig. 3 did not converge ({ds.attrs['problems']})"
-        _raise_if_flagged(ds, paths)
-        del res["missing"]["fig3"]
-        res["fig3"] = ds
-        save_png(fig3.plot, (ds,), out / "fig3.png")
-        return paths
+        return _keep_solved(res, "fig3", ds, out, "Fig. 3", fig3.plot, save_png)
 
     def do_fig2(res: dict, out: Path, save_png: Callable) -> list[Path]:
         if "fig3" not in res:
@@ -89,22 +91,15 @@ def steps(cochlea: Cochlea, levels: np.ndarray, method: str, probe_oscillator: i
             res["comparison"] = dc
             save_png(comparison.plot, (dc,), out / "theory_vs_chain.png")
             paths.append(to_netcdf(dc, out / "theory_vs_chain.nc"))
-        dr = reduction.compute(levels, PAPER_RATIOS, probe_db=probe_db, mu=mu_p, w_p=float(res["fig3"].probe_rad_s)
-                               if "fig3" in res else 6250.0)
+        dr = reduction.compute(levels, PAPER_RATIOS, probe_db=probe_db, mu=mu_p,
+                               w_p=float(cochlea.cf_rad_s[probe_oscillator - 1]))
         res["reduction"] = dr
         paths.append(to_netcdf(dr, out / "two_mode_check.nc"))
         return paths
 
     def do_dp(res: dict, out: Path, save_png: Callable) -> list[Path]:
         ds = dp_growth.compute(cochlea, probe_oscillator=probe_oscillator, method=method, strict=False)
-        paths = [to_netcdf(ds, out / "dp_growth.nc")]
-        res.setdefault("missing", {})["dp_growth"] = f"the distortion-product solves did not converge " \
-                                                     f"({ds.attrs['problems']})"
-        _raise_if_flagged(ds, paths)
-        del res["missing"]["dp_growth"]
-        res["dp_growth"] = ds
-        save_png(dp_growth.plot, (ds,), out / "dp_growth.png")
-        return paths
+        return _keep_solved(res, "dp_growth", ds, out, "the distortion-product solves", dp_growth.plot, save_png)
 
     def do_schematics(res: dict, out: Path, save_png: Callable) -> list[Path]:
         save_png(schematics.fig1a, (cochlea,), out / "fig1a.png")

@@ -31,37 +31,14 @@ import numpy as np
 from numba import njit
 
 from ..status import INPUT_NOT_CONVERGED, NON_FINITE, OK, TIME_BUDGET, VERIFY_FAILED
-from .coefficients import threaded
+from .coefficients import detuning, mean_field_guess, pad, significant_k, threaded
 
 TWO_PI = 2.0 * np.pi
 #: Rounding noise per sqrt(step) of fixed-step integration, relative to the largest component
 #: (measured: 1e-15..6e-14 of the largest after 1e3..1e4 steps per window).
 ROUNDING_FLOOR = 2e-16
-
-
-@njit(cache=True, nogil=True)
-def _trimmed_k(c, floor):
-    """Smallest K' keeping every |c_n| > floor max|c|."""
-    K = (c.size - 1) // 2
-    cmax = 0.0
-    for v in c:
-        cmax = max(cmax, abs(v))
-    k = K
-    while k > 0 and abs(c[K - k]) <= floor * cmax and abs(c[K + k]) <= floor * cmax:
-        k -= 1
-    return k
-
-
-@njit(cache=True, nogil=True)
-def _start(F, w, mu, wp, D):
-    """Initial state: each input component's response with the damping of a strongly driven oscillator at CF,
-    ``c_n = F_n / (a_n + |F_n|^(2/3))`` (linear where the detuning dominates), summed at t = 0."""
-    K = (F.size - 1) // 2
-    u = 0j
-    for i in range(F.size):
-        a = 1j * ((wp + (i - K) * D) / w - 1.0) - mu
-        u += F[i] / (a + abs(F[i]) ** (2.0 / 3.0))
-    return u
+#: Most harmonics the DFT of one period resolves.
+DFT_MAX_K = 256
 
 
 @njit(cache=True, nogil=True)
@@ -240,7 +217,7 @@ def _settle(u, F, w, mu, wp, D, M, rtol, t, t_end, steps):
     agree to ``rtol`` or ``t_end``. Returns (c, status, change, t, steps, u)."""
     T = TWO_PI / abs(D)
     h = T / M
-    K_cap = min(M // 2 - 1, 256)
+    K_cap = min(M // 2 - 1, DFT_MAX_K)
     tab = _forcing_table(F, D, M)
     lam = w * (mu + 1j) - 1j * wp
     samples = np.empty(M, dtype=np.complex128)
@@ -273,8 +250,9 @@ def _settle(u, F, w, mu, wp, D, M, rtol, t, t_end, steps):
 
 
 @njit(cache=True, nogil=True)
-def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, min_steps, verify):
-    """Periodic steady state of one oscillator driven by the periodic forcing ``F`` (coefficients).
+def td_oscillator(u, F, w, mu, wp, D, rtol, c_h, max_time, min_steps, verify):
+    """Periodic steady state of one oscillator driven by the periodic forcing ``F`` (coefficients), integrated
+    from the state ``u`` at t = 0.
 
     With ``verify`` the converged state is carried on at half the step until steady again; the relative
     change of the probe and suppressor components (``step_change``, ~15/16 of the coarse solution's
@@ -285,9 +263,11 @@ def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, min_steps, verify):
     empty = np.full(1, np.nan + 0j)  # nothing was integrated: no value to report
     if TWO_PI / abs(D) > max_time:
         return empty, TIME_BUDGET, np.inf, 0.0, 0, np.nan
-    u = _start(F, w, mu, wp, D)
     if not np.isfinite(u):
         return empty, NON_FINITE, np.inf, 0.0, 0, np.nan
+    for v in F:
+        if not np.isfinite(v):
+            return empty, NON_FINITE, np.inf, 0.0, 0, np.nan
     M = step_count(F, w, mu, wp, D, c_h, min_steps)
     c, st, change, t, steps, u = _settle(u, F, w, mu, wp, D, M, rtol, 0.0, max_time, 0)
     step_change = np.nan
@@ -307,66 +287,74 @@ def td_oscillator(F, w, mu, wp, D, rtol, c_h, max_time, min_steps, verify):
 
 
 @njit(cache=True, nogil=True)
-def td_batch(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps, verify):
-    """Two-tone steady states of a batch (arrays ``wp, D, f, g`` of shape (B,)), oscillator by oscillator,
-    each driven by the converged periodic output of the one before.
+def td_batch(u0, F, w, mu, wp, D, rtol, c_h, max_time, K_out, min_steps, verify):
+    """One oscillator at a batch of points (rows of ``F`` (B, 2k+1), starts ``u0`` (B,), ``wp``, ``D`` (B,)).
 
-    Returns coefficients (B, N, 2 K_out + 1) in the probe frame, status (B, N), change (B, N), simulated time
-    (B, N), steps (B, N), the half-step change (B, N; NaN unless ``verify``) and the harmonics resolved (B, N).
-    Downstream of a failed oscillator the status is ``input_not_converged``.
+    Returns coefficients (B, 2 K_out + 1) in the probe frame (K_out = ``DFT_MAX_K``: everything the DFT resolved,
+    which the next oscillator is driven by), status, change, simulated time, steps, the half-step change (NaN
+    unless ``verify``) and the harmonics resolved, each (B,).
     """
-    B = f.size
-    N = cf.size
-    coef = np.zeros((B, N, 2 * K_out + 1), dtype=np.complex128)
-    status = np.zeros((B, N), dtype=np.int64)
-    change = np.zeros((B, N))
-    sim_t = np.zeros((B, N))
-    steps = np.zeros((B, N), dtype=np.int64)
-    step_change = np.zeros((B, N))
-    k_res = np.zeros((B, N), dtype=np.int64)
+    B = u0.size
+    coef = np.zeros((B, 2 * K_out + 1), dtype=np.complex128)
+    status = np.zeros(B, dtype=np.int64)
+    change = np.zeros(B)
+    sim_t = np.zeros(B)
+    steps = np.zeros(B, dtype=np.int64)
+    step_change = np.zeros(B)
+    k_res = np.zeros(B, dtype=np.int64)
     for b in range(B):
-        F = np.zeros(3, dtype=np.complex128)
-        F[1] = f[b]
-        F[2] = g[b]
-        upstream_ok = True
-        for j in range(N):
-            c, st, ch, t, stp, sc = td_oscillator(F, cf[j], mu[j], wp[b], D[b], rtol, c_h, max_time, min_steps,
-                                                  verify)
-            Kc = (c.size - 1) // 2
-            for i in range(c.size):
-                n = i - Kc
-                if -K_out <= n <= K_out:
-                    coef[b, j, n + K_out] = c[i]
-            if not upstream_ok:
-                st = INPUT_NOT_CONVERGED
-            if st != OK:
-                upstream_ok = False
-            status[b, j] = st
-            change[b, j] = ch
-            sim_t[b, j] = t
-            steps[b, j] = stp
-            step_change[b, j] = sc
-            k_res[b, j] = Kc
-            k = _trimmed_k(c, 1e-16)  # drop harmonics below rounding before building the next forcing table
-            F = np.empty(2 * k + 1, dtype=np.complex128)
-            for i in range(2 * k + 1):
-                F[i] = kappa * c[Kc - k + i]
+        c, st, ch, t, stp, sc = td_oscillator(u0[b], F[b], w, mu, wp[b], D[b], rtol, c_h, max_time, min_steps,
+                                              verify)
+        Kc = (c.size - 1) // 2
+        for i in range(c.size):
+            n = i - Kc
+            if -K_out <= n <= K_out:
+                coef[b, n + K_out] = c[i]
+        status[b], change[b], sim_t[b], steps[b], step_change[b], k_res[b] = st, ch, t, stp, sc, Kc
     return coef, status, change, sim_t, steps, step_change, k_res
 
 
 def td_two_tone(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps, verify, progress=None):
-    """:func:`td_batch` over chunks of points on one thread per core (the kernel releases the GIL); same
-    returns. ``progress(done, total)`` is called as chunks finish (points done)."""
-    B = f.size
+    """Two-tone steady states at every point (1-D ``wp, D, f, g``), oscillator by oscillator: each driven by the
+    converged periodic output of the one before (its harmonics above 1e-16 of the largest), started from the
+    mean-field guess of its input (``coefficients.mean_field_guess``, as harmonic balance is), the points of one
+    oscillator split over one thread per core (the kernel releases the GIL).
+
+    Returns coefficients (B, N, 2 K_out + 1), status, change, simulated time, steps, half-step change and
+    harmonics resolved, each (B, N). Downstream of a failed oscillator the status is ``input_not_converged``.
+    ``progress(done, total)`` is called as chunks of points finish, counting (point, oscillator) solves.
+    """
+    B, N = f.size, cf.size
+    F = np.zeros((B, 3), dtype=complex)
+    F[:, 1], F[:, 2] = f, g
+    out = [[] for _ in range(7)]
+    upstream_ok = np.ones(B, bool)
     chunk = max(1, min(16, B // (4 * (os.cpu_count() or 1))))
     slices = [slice(s, min(s + chunk, B)) for s in range(0, B, chunk)]
+    for j in range(N):
+        Kf = (F.shape[1] - 1) // 2
+        guess, _ = mean_field_guess(F, detuning(Kf, cf[j], mu[j], wp, D))
+        u0 = guess.sum(axis=1)  # the guess at t = 0
 
-    def run(sl):
-        return td_batch(cf, mu, kappa, wp[sl], D[sl], f[sl], g[sl], rtol, c_h, max_time, K_out, min_steps, verify)
+        def run(sl, j=j, u0=u0, F=F):
+            res = td_batch(u0[sl], F[sl], cf[j], mu[j], wp[sl], D[sl], rtol, c_h, max_time, DFT_MAX_K, min_steps,
+                           verify)
+            k = int(np.max(significant_k(np.nan_to_num(res[0]), 1e-16), initial=0))  # below rounding: dropped
+            return (res[0][:, DFT_MAX_K - k : DFT_MAX_K + k + 1], *res[1:])
 
-    report = None if progress is None else (lambda done, total: progress(min(done * chunk, B), B))
-    parts = threaded(run, slices, report)
-    return tuple(np.concatenate([p[m] for p in parts]) for m in range(len(parts[0])))
+        report = None if progress is None else (
+            lambda done, total, j=j: progress(j * B + min(done * chunk, B), N * B))
+        parts = threaded(run, slices, report)
+        k = max((p[0].shape[1] - 1) // 2 for p in parts)
+        res = [np.concatenate([pad(p[0], k) for p in parts])] + [np.concatenate([p[m] for p in parts])
+                                                                  for m in range(1, 7)]
+        res[1] = np.where(upstream_ok, res[1], INPUT_NOT_CONVERGED)
+        upstream_ok &= res[1] == OK
+        out[0].append(pad(res[0], K_out))
+        for m in range(1, 7):
+            out[m].append(res[m])
+        F = kappa * res[0]
+    return (np.stack(out[0], axis=1), *(np.stack(a, axis=1) for a in out[1:]))
 
 
 def step_size_constant(rtol: float) -> float:
