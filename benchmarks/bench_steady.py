@@ -138,8 +138,10 @@ def main() -> None:
         rows.append(("hopfcochlea reproduce (1 dB steps), warm", (min(warm), max(warm)), f"{opts.repeat} runs; "
                      f"cold/warm {min(c / w for c, w in zip(cold, warm, strict=True)):.2f}-"
                      f"{max(c / w for c, w in zip(cold, warm, strict=True)):.2f}"))
-        rows.append(("hopfcochlea reproduce --method time --levels 30:100:5, warm",
-                     reproduce_time(["--method", "time", "--levels", "30:100:5"], cache), ""))
+        td_args = ["--method", "time", "--levels", "30:100:5"]
+        reproduce_time(td_args, cache)  # compiles the time-domain kernels into this cache
+        rows.append(("hopfcochlea reproduce --method time --levels 30:100:5, warm", reproduce_time(td_args, cache),
+                     ""))
 
     print(f"machine: {os.cpu_count()} cores; python {sys.version.split()[0]}\n")
     print("| task | time | note |\n|---|---|---|")

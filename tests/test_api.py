@@ -49,7 +49,7 @@ def test_fig2_takes_any_ratio_and_fig3_any_reference():
     assert list(d2.sup_ratio.values) == [0.7]
     d3 = fig3.compute(levels_db=np.arange(40.0, 101.0, 10.0))  # no 30 dB level: the lowest is the reference
     assert d3.attrs["reference_db"] == 40.0 and "40 dB SPL" in d3.probe_rel_db.attrs["long_name"]
-    np.testing.assert_allclose(d3.probe_rel_db.sel(sup_db=40.0), 0.0, atol=1e-12)
+    assert fig3.compute(levels_db=np.arange(0.1, 40.0, 0.1)).attrs["reference_db"] == pytest.approx(30.0)
     with pytest.raises(InputError, match="reference_db"):
         fig3.compute(levels_db=np.arange(40.0, 101.0, 10.0), reference_db=45.0)
 

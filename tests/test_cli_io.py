@@ -51,11 +51,11 @@ def test_steady_sweeps_a_level_and_shows_hz(capsys):
 def test_failed_points_print_nan_and_the_reason(capsys):
     code, out, err = run(["steady", "--method", "time", "--sup-ratio", "1.0000001", "--json"], capsys)
     assert code == 3
-    rec = json.loads(out.replace("NaN", "null"))
+    rec = json.loads(out)  # strict JSON: a failed point is null
     assert rec["probe_amplitude"] == [None] * 10
     assert rec["status"] == [["time_budget"] + ["input_not_converged"] * 9]
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and "beat period" in lines[0] and "method='hb'" in lines[0]
+    assert len(lines) == 1 and "beat period" in lines[0] and "--method hb" in lines[0] and "--max-time" in lines[0]
     code, out, err = run(["steady", "--method", "time", "--sup-ratio", "1.0000001"], capsys)
     assert code == 3 and "nan" in out and "r = 1.0000001" in out
 

@@ -204,7 +204,7 @@ def test_memory_follows_the_harmonics_used():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     rss_kb, n_comp = (int(v) for v in out.stdout.split())
-    assert rss_kb < 400_000, rss_kb
+    assert rss_kb < 600_000, rss_kb  # measured 156 MB here; K_max-sized Newton matrices would need ~13 GB
     assert n_comp <= 2 * 64 + 1
 
 

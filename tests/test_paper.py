@@ -17,7 +17,9 @@ def test_fig3_grid_and_the_probe_alone(fig3_hb, paper):
     alone = single_tone_response(paper, 6250.0, 30.0).amplitude.sel(oscillator=5).item()
     assert alone == pytest.approx(0.1439012, rel=1e-6)
     assert float(ds.probe_amplitude.sel(sup_ratio=0.125, sup_db=30.0, oscillator=5)) == pytest.approx(alone, rel=1e-3)
-    np.testing.assert_allclose(ds.probe_alone.sel(oscillator=5), alone, rtol=1e-12)
+    # probe_alone (the cascade) against harmonic balance of the probe with no suppressor: another solver
+    hb_alone = steady_state(paper, TwoTone(30.0, -np.inf, 8.0), method="hb").probe_amplitude
+    np.testing.assert_allclose(ds.probe_alone, hb_alone, rtol=1e-12)
 
 
 def test_claim1_suppression_domain(fig3_hb, paper):

@@ -108,6 +108,7 @@ def test_beat_period_beyond_the_budget_is_not_integrated(paper):
     """r = 1 + 1e-7: the beat period 2 pi / |w_s - w_p| = 1e4 s exceeds the 30 s budget; no number is made up."""
     ds = steady_state(paper, TwoTone(30.0, 60.0, 1.0000001), method="time", strict=False)
     assert ds.status.values[0] == Status.TIME_BUDGET and bool(ds.probe_amplitude.isnull().all())
+    assert bool(ds.suppressor_amplitude.isnull().all()) and bool(ds.spectrum.isnull().all())
     assert bool((ds.status.values[1:] == Status.INPUT_NOT_CONVERGED).all())  # the cause is named once, upstream
     assert "beat period" in ds.attrs["problems"] and "method='hb'" in ds.attrs["problems"]
     assert int(ds.n_steps.max()) == 0

@@ -53,6 +53,20 @@ def _levels(text: str, option: str):
     return float(lev[0]) if lev.size == 1 else lev
 
 
+def _json(record: dict) -> str:
+    """Strict JSON: NaN and infinities (failed points, a -inf level) become null."""
+    def clean(v):
+        if isinstance(v, float):
+            return v if v == v and abs(v) != float("inf") else None
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, list | tuple):
+            return [clean(x) for x in v]
+        return v
+
+    return json.dumps(clean(record), allow_nan=False)
+
+
 def _fmt(x: float, spec: str) -> str:
     return "nan" if x != x else format(x, spec)
 
@@ -114,11 +128,13 @@ def steady(
                   "suppression_db": f"{DB} (20 log10 A / A_alone, {CONVENTION_LABEL['amplitude']})"},
     }
     if as_json:
-        typer.echo(json.dumps(record))
+        typer.echo(_json(record))
     else:
         _steady_table(ds, model.probe_oscillator, sup_ratio, nan)
     if not ok.all():
-        raise CliError(ds.attrs["problems"], EXIT_NOT_CONVERGED)
+        # the API's spellings of the remedies, as the command line spells them
+        raise CliError(ds.attrs["problems"].replace("method='hb'", "--method hb").replace("max_time_s", "--max-time"),
+                       EXIT_NOT_CONVERGED)
 
 
 def _steady_table(ds, j: int, sup_ratio: float, nan) -> None:
@@ -266,7 +282,7 @@ def theory(
                   "asymptotic_slope_exact_amplitude_db": f"dB/dB ({CONVENTION_LABEL['amplitude']})"},
     }
     if as_json:
-        typer.echo(json.dumps(record))
+        typer.echo(_json(record))
         return
     from rich.console import Console
     from rich.table import Table

@@ -89,7 +89,7 @@ _MODEL_PARAMS = [
 ]
 
 
-def model_options(command):
+def model_options(command: typing.Callable) -> typing.Callable:
     """Decorator: the command receives ``model: ModelOptions`` built from the shared model options."""
     sig = inspect.signature(command)
     hints = typing.get_type_hints(command, include_extras=True)  # resolve in the command's own module

@@ -33,8 +33,11 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
 
 def to_netcdf(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     """Write ``ds`` to ``path`` atomically (a temporary file renamed into place: never half-written)."""
+    from ._version import __version__
+
     path = Path(path)
     out = ds.copy()
+    out.attrs.setdefault("hopfcochlea_version", __version__)  # every file says what wrote it
     for name in list(out.variables):
         var = out[name]
         if np.iscomplexobj(var.values):

@@ -25,8 +25,6 @@ from . import dataset
 from .errors import InputError, NotConvergedError, SelfOscillationError
 from .model import Cochlea
 from .solvers import harmonic_balance as hb
-from .solvers import quasi_periodic as qp
-from .solvers import time_domain as td
 from .solvers.coefficients import floquet_bound
 from .status import OK, TIME_BUDGET, VERIFY_FAILED
 from .status import summary as status_summary
@@ -208,7 +206,8 @@ class _progress:
             self._bar.stop()
 
 
-def solve_two_tone(cochlea: Cochlea, wp, D, f, g, opts: Options, progress=None) -> dict:
+def solve_two_tone(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarray, g: np.ndarray, opts: Options,
+                   progress: Callable[[int, int], None] | None = None) -> dict:
     """Solve every point of the flattened grid (1-D ``wp, D, f, g``); returns the arrays of
     :func:`dataset.two_tone`, shaped (point, oscillator[, component])."""
     cf, mu, kappa = cochlea.cf_rad_s, cochlea.mu, cochlea.coupling
@@ -222,13 +221,18 @@ def solve_two_tone(cochlea: Cochlea, wp, D, f, g, opts: Options, progress=None) 
         if opts.stability != "none":
             out["floquet_max_real"] = floq
         if opts.verify_harmonics:
-            k2 = min(max(2 * K, opts.k_min), 1024)
-            big = hb.solve(cf, mu, kappa, wp, D, f, g, k2, k2, 0)[0]
-            big = big[..., k2 - K : k2 + K + 1]
-            scale = np.maximum(np.abs(coef).max(axis=-1), 1e-300)
-            out["doubling_change"] = np.abs(big - coef).max(axis=-1) / scale
+            k2 = max(2 * K, opts.k_min)
+            if k2 > 1024:  # cannot double: no verdict rather than a comparison of K with itself
+                out["doubling_change"] = np.full(status.shape, np.nan)
+            else:
+                big = hb.solve(cf, mu, kappa, wp, D, f, g, k2, k2, 0)[0]
+                big = big[..., k2 - K : k2 + K + 1]
+                scale = np.maximum(np.abs(coef).max(axis=-1), 1e-300)
+                out["doubling_change"] = np.abs(big - coef).max(axis=-1) / scale
             out["status"] = np.where((status == OK) & ~(out["doubling_change"] <= 1e-10), VERIFY_FAILED, status)
     else:
+        from .solvers import time_domain as td  # numba: imported (and compiled) only when the time domain runs
+
         coef, status, change, sim_t, steps, step_change, k_res = td.td_two_tone(
             cf, mu, kappa, wp, D, f, g, opts.rtol / 2.0, td.step_size_constant(opts.rtol), opts.max_time_s,
             TD_HARMONICS, 16, opts.verify_step, progress=progress)
@@ -293,6 +297,8 @@ def _tones_via_two_tone(cochlea: Cochlea, stim: Tones, opts: Options, progress) 
 
 
 def _tones_quasi(cochlea: Cochlea, stim: Tones, opts: Options, progress) -> xr.Dataset:
+    from .solvers import quasi_periodic as qp
+
     res = qp.solve(cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, stim.freq_rad_s, stim.complex_amplitudes(),
                    opts.rtol, opts.max_time_s, progress)
     N = cochlea.n

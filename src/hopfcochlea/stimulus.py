@@ -15,7 +15,7 @@ from .errors import InputError
 from .model import Cochlea
 from .units import db_spl_to_amplitude, hz_to_rad_s
 
-#: Order of the grid dimensions of a two-tone result (the level axis last: continuation runs along it).
+#: Order of the grid dimensions of a two-tone result.
 GRID_DIMS = ("sup_ratio", "probe_db", "sup_db")
 
 
@@ -91,7 +91,7 @@ class TwoTone:
 
     def attrs(self) -> dict:
         """Stimulus parameters that are not coordinates of the result, as netCDF-safe attributes."""
-        return {"probe_oscillator": self.probe_oscillator,
+        return {"probe_oscillator": self.probe_oscillator if self.probe_rad_s is None else "none (probe_rad_s given)",
                 "probe_frequency_given": "probe_rad_s" if self.probe_rad_s is not None else "CF of probe_oscillator",
                 "probe_phase_rad": self.probe_phase_rad, "sup_phase_rad": self.sup_phase_rad}
 

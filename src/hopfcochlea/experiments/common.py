@@ -26,12 +26,14 @@ def reference_level(levels: ArrayLike, reference_db: float | None = None) -> flo
     """The reference suppressor level of the relative responses: ``reference_db`` if given (it must be one of
     ``levels``), else the paper's 30 dB SPL when present, else the lowest level."""
     lev = np.asarray(levels, float)
+    want = REFERENCE_DB if reference_db is None else float(reference_db)
+    near = np.isclose(lev, want, rtol=0.0, atol=1e-9)
+    if near.any():
+        return float(lev[np.argmax(near)])  # the grid's own value (30.000000000000004 from a 0.1 dB range)
     if reference_db is None:
-        return REFERENCE_DB if np.any(np.isclose(lev, REFERENCE_DB)) else float(lev.min())
-    if not np.any(np.isclose(lev, reference_db)):
-        raise InputError(f"reference_db: {reference_db:g} dB SPL is not among the suppressor levels "
-                         f"({lev.min():g}..{lev.max():g}); include it or leave reference_db out")
-    return float(reference_db)
+        return float(lev.min())
+    raise InputError(f"reference_db: {reference_db:g} dB SPL is not among the suppressor levels "
+                     f"({lev.min():g}..{lev.max():g}); include it or leave reference_db out")
 
 
 def relative_to_reference(da: xr.DataArray, reference_db: float = REFERENCE_DB,

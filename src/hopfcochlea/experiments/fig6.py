@@ -43,7 +43,8 @@ def plot(ds: xr.Dataset) -> Figure:
     for r in ds.sup_ratio.values:
         ax.plot(ds.sup_db, ds.rel_approx.sel(sup_ratio=r), "-" if r > 1 else "--", label=paper_label(r))
     ax.set_xlabel("suppressor level (dB SPL)")
-    ax.set_ylabel(r"$10\log_{10}(A_{probe} / A_{probe,30\,\mathrm{dB}})$ (dB)")
+    ref = ds.attrs.get("reference_db", 30.0)
+    ax.set_ylabel(rf"$10\log_{{10}}(A_{{probe}} / A_{{probe,{ref:g}\,\mathrm{{dB}}}})$ (dB)")
     ax.set_title("Fig. 6: two-oscillator theory (paper approximations)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)

@@ -81,10 +81,11 @@ def mean_field_guess(F: np.ndarray, a: np.ndarray, sweeps: int = 8) -> tuple[np.
     return c, ok
 
 
-def floquet_bound(c: np.ndarray, w: float, mu: float, chunk: int = 4096) -> np.ndarray:
+def floquet_bound(c: np.ndarray, w: float, mu: float) -> np.ndarray:
     """Upper bound ``-w (|mu| + min_t |u(t)|^2)`` (mu <= 0) on the Floquet exponents' real parts, per row of
     ``c`` (B, 2K+1) (docs/numerics.md Sec. 3.5); ``min_t |u|^2`` on a grid 8x finer than the harmonics."""
     n_t = 16 * c.shape[-1]
+    chunk = max(1, 2**22 // n_t)  # ~64 MB of samples at a time, whatever K
     xmin = np.empty(c.shape[0])
     for s in range(0, c.shape[0], chunk):
         xmin[s : s + chunk] = np.min(np.abs(on_grid(c[s : s + chunk], n_t)) ** 2, axis=-1)

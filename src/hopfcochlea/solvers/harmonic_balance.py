@@ -90,7 +90,8 @@ def _solve(Jr, rhs):
         return out, ok
 
 
-def newton(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float = TOL, max_iter: int = MAX_ITER):
+def newton(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float = TOL,
+           max_iter: int = MAX_ITER) -> tuple[np.ndarray, ...]:
     """Newton on (HB) for stacked points at one K (rows of ``c``, ``F``, ``a``: (B, 2K+1)).
 
     Returns (c, residual max|R|, iterations, status); the status is OK, NEWTON_FAILED, SINGULAR_JACOBIAN or
@@ -167,7 +168,8 @@ def _levels(K_min: int, K_max: int) -> list[int]:
     return out
 
 
-def solve_oscillator(F, w, mu, wp, D, K_min, K_max, tol=TOL, tol_k=TOL_K, max_iter=MAX_ITER):
+def solve_oscillator(F: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.ndarray, K_min: int, K_max: int,
+                     tol: float = TOL, tol_k: float = TOL_K, max_iter: int = MAX_ITER) -> tuple[np.ndarray, ...]:
     """All points of one oscillator with adaptive K: each point starts at the level K_min 2^m that holds its own
     input's significant harmonics and is doubled while its out-of-band estimate exceeds ``tol_k``; the points at
     one level are solved together.
@@ -210,7 +212,7 @@ def solve_oscillator(F, w, mu, wp, D, K_min, K_max, tol=TOL, tol_k=TOL_K, max_it
     return coef, k_used, resid, iters, status, tail
 
 
-def hill_max_real(c: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.ndarray, chunk: int = 256) -> np.ndarray:
+def hill_max_real(c: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.ndarray) -> np.ndarray:
     """Largest real part of the Floquet exponents (1/s) of the linearisation about each u(t) (Hill method).
 
     With ``delta = e^{lambda t} sum q_n e^{i n D t}`` and, independently, ``conj(delta) = e^{lambda t}
@@ -222,6 +224,7 @@ def hill_max_real(c: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.ndar
     out = np.full(B, np.nan)
     i = np.arange(n2)
     n = i - K
+    chunk = max(1, BLOCK_BYTES // (16 * (2 * n2) ** 2))  # Hill matrices built at once
     for s in range(0, B, chunk):
         sl = slice(s, s + chunk)
         P, S, _ = products(c[sl])
@@ -237,8 +240,9 @@ def hill_max_real(c: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.ndar
     return out
 
 
-def solve(cf, mu, kappa, wp, D, f, g, K_min, K_max, stability: int = 1,
-          progress: Callable[[int, int], None] | None = None, tol=TOL, tol_k=TOL_K, max_iter=MAX_ITER):
+def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D: np.ndarray, f: np.ndarray, g: np.ndarray,
+          K_min: int, K_max: int, stability: int = 1, progress: Callable[[int, int], None] | None = None,
+          tol: float = TOL, tol_k: float = TOL_K, max_iter: int = MAX_ITER) -> tuple[np.ndarray, ...]:
     """Two-tone steady states of the whole chain at every point (1-D ``wp, D, f, g``), oscillator by oscillator.
 
     ``stability``: 0 none, 1 the contraction bound, 2 Hill-matrix exponents. Returns coefficients (B, N, 2K + 1)

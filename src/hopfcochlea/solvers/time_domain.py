@@ -26,6 +26,7 @@ Two engines share the step:
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 
 import numpy as np
 from numba import njit
@@ -306,6 +307,8 @@ def td_batch(u0, F, w, mu, wp, D, rtol, c_h, max_time, K_out, min_steps, verify)
         c, st, ch, t, stp, sc = td_oscillator(u0[b], F[b], w, mu, wp[b], D[b], rtol, c_h, max_time, min_steps,
                                               verify)
         Kc = (c.size - 1) // 2
+        if c.size == 1 and not np.isfinite(c[0]):  # nothing integrated: no component has a value
+            coef[b, :] = np.nan
         for i in range(c.size):
             n = i - Kc
             if -K_out <= n <= K_out:
@@ -314,7 +317,9 @@ def td_batch(u0, F, w, mu, wp, D, rtol, c_h, max_time, K_out, min_steps, verify)
     return coef, status, change, sim_t, steps, step_change, k_res
 
 
-def td_two_tone(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_steps, verify, progress=None):
+def td_two_tone(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D: np.ndarray, f: np.ndarray,
+                g: np.ndarray, rtol: float, c_h: float, max_time: float, K_out: int, min_steps: int, verify: bool,
+                progress: Callable[[int, int], None] | None = None) -> tuple[np.ndarray, ...]:
     """Two-tone steady states at every point (1-D ``wp, D, f, g``), oscillator by oscillator: each driven by the
     converged periodic output of the one before (its harmonics above 1e-16 of the largest), started from the
     mean-field guess of its input (``coefficients.mean_field_guess``, as harmonic balance is), the points of one
@@ -350,7 +355,9 @@ def td_two_tone(cf, mu, kappa, wp, D, f, g, rtol, c_h, max_time, K_out, min_step
                                                                   for m in range(1, 7)]
         res[1] = np.where(upstream_ok, res[1], INPUT_NOT_CONVERGED)
         upstream_ok &= res[1] == OK
-        out[0].append(pad(res[0], K_out))
+        kept = pad(res[0], K_out)
+        kept[~np.isfinite(res[0]).all(axis=1)] = np.nan  # a point never integrated has no component at all
+        out[0].append(kept)
         for m in range(1, 7):
             out[m].append(res[m])
         F = kappa * res[0]
