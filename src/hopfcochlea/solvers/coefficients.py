@@ -66,7 +66,10 @@ def mean_field_guess(F: np.ndarray, a: np.ndarray, sweeps: int = 8) -> tuple[np.
     cols = np.flatnonzero(big.any(axis=0))
     total = np.zeros(F.shape[0])
     ok = np.isfinite(F).all(axis=1)
+    if F.shape[0] == 0:
+        return c, ok
     for _ in range(sweeps):
+        before = total.copy()
         for i in cols:
             others = np.maximum(total - np.abs(c[:, i]) ** 2, 0.0)
             p = a[:, i].real + 2.0 * others
@@ -76,6 +79,8 @@ def mean_field_guess(F: np.ndarray, a: np.ndarray, sweeps: int = 8) -> tuple[np.
             new = np.where(big[:, i], F[:, i] / ((p + np.nan_to_num(y)) + 1j * d), 0.0)
             total += np.abs(new) ** 2 - np.abs(c[:, i]) ** 2
             c[:, i] = new
+        if np.all(np.abs(total - before) <= 1e-6 * np.maximum(total, 1e-300)):
+            break  # a start, not a solution: Newton does the rest
     small = ~big
     c[small] = (F / (a + 2.0 * total[:, None]))[small]
     return c, ok

@@ -189,6 +189,8 @@ def solve_oscillator(F: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.n
     carried, carried_start = np.zeros(0, dtype=np.int64), np.zeros((0, 2 * K_min + 1), complex)
     for lev, K in enumerate(levels):
         new = np.flatnonzero(first == lev)
+        if new.size == 0 and carried.size == 0:
+            continue
         start, good = mean_field_guess(pad(F[new], K), detuning(K, w, mu, wp[new], D[new]))
         status[new[~good]] = NON_FINITE
         pending = np.concatenate([carried, new[good]])
