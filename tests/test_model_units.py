@@ -110,4 +110,4 @@ def test_rising_cfs_warn_that_the_chain_runs_base_to_apex():
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        Cochlea.from_hz(np.geomspace(1e4, 100, 30))
+        Cochlea.from_hz(np.geomspace(1e4, 100, 8))  # falling CFs, neighbour ratio 1.9: no warning at all

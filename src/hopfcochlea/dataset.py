@@ -75,7 +75,8 @@ def probe_alone(cochlea: Cochlea, stimulus: TwoTone, wp: float) -> np.ndarray:
     """The probe's response without suppressor, exactly (single-tone cascade, docs/numerics.md Sec. 2):
     complex u_j over ``probe_db`` (scalar or 1-D) x oscillator."""
     f = np.asarray(db_spl_to_amplitude(stimulus.probe_db)) * np.exp(1j * stimulus.probe_phase_rad)
-    return single_tone_cascade(cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, np.full(np.shape(f), wp), f)
+    return single_tone_cascade(cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, np.full(np.shape(f), wp), f,
+                               cochlea.feeds)
 
 
 def two_tone(cochlea: Cochlea, stimulus: TwoTone, wp: float, solved: dict, settings: dict) -> xr.Dataset:

@@ -43,7 +43,8 @@ def single_tone_response(cochlea: Cochlea, freq_rad_s: ArrayLike | None = None, 
     if not np.all(np.isfinite(lev)):
         raise InputError("level_db: every level must be finite")
     W, LV = np.meshgrid(np.atleast_1d(w), np.atleast_1d(lev))
-    u = single_tone_cascade(cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, W, db_spl_to_amplitude(LV))
+    u = single_tone_cascade(cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, W, db_spl_to_amplitude(LV),
+                            cochlea.feeds)
     ds = xr.Dataset(
         {"response": (("level_db", "freq_rad_s", "oscillator"), u,
                       {"long_name": "complex steady amplitude u_j (z_j = u_j e^{i w t})", "units": AMPLITUDE_UNITS}),

@@ -17,7 +17,11 @@ from numpy.typing import ArrayLike
 
 from ._version import __version__
 from .errors import InputError
+from .linear import GAIN_WARN_DB, peak_gain
 from .units import HZ, RAD_S
+
+#: Greenwood's map constants (A in Hz, a, k) by species, as published in Greenwood (1990).
+GREENWOOD = {"human": (165.4, 2.1, 0.88)}
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -36,12 +40,19 @@ class Cochlea:
         from base to apex, so CFs normally fall along it; rising CFs (an apex-first array) are accepted with a
         warning, since every section then filters the tone above its CF and the response stays linear and weak.
     mu : bifurcation parameter, scalar or one value per oscillator.
-    coupling : feed-forward gain ``kappa`` in ``F_j = kappa z_{j-1}`` (paper: 1).
+    coupling : feed-forward gain ``kappa`` in ``F_j = kappa z_{feeds[j]}`` (paper: 1).
+    feeds : 0-based index of the oscillator that drives each one, -1 for the external input; each must drive from
+        the base side (``feeds[j] < j``). Default: the paper's chain, ``feeds[j] = j - 1``. ``chains=k`` in
+        :meth:`greenwood` interleaves k such chains (``feeds[j] = j - k``).
+
+    A chain whose small-signal gain exceeds 100 dB anywhere (dense chains with unit coupling: every basal section
+    amplifies a tone below its CF) warns once, saying where: such a chain sits at |z| ~ 1 for any audible input.
     """
 
     cf_rad_s: np.ndarray
     mu: np.ndarray = field(default=-0.05)  # type: ignore[assignment]
     coupling: float = 1.0
+    feeds: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         cf = np.atleast_1d(np.asarray(self.cf_rad_s, dtype=float))
@@ -64,9 +75,26 @@ class Cochlea:
                 "Cochlea: the CFs rise along the chain, but oscillator 1 is the base (it receives the sound) and "
                 "the signal travels toward the apex, where CFs are lower; pass them high to low "
                 "(e.g. cf[::-1]) unless an apex-first chain is intended", UserWarning, stacklevel=3)
+        feeds = np.arange(-1, cf.size - 1) if self.feeds is None else np.asarray(self.feeds)
+        if feeds.shape != cf.shape or not np.issubdtype(feeds.dtype, np.integer):
+            raise InputError(f"feeds: need {cf.size} integer indices (-1 = the external input)")
+        if np.any(feeds < -1) or np.any(feeds >= np.arange(cf.size)):
+            raise InputError("feeds: oscillator j must be driven by the input (-1) or by an oscillator before it "
+                             "(0 <= feeds[j] < j): the coupling is feed-forward")
         object.__setattr__(self, "cf_rad_s", _readonly(cf))
         object.__setattr__(self, "mu", _readonly(mu))
         object.__setattr__(self, "coupling", kappa)
+        fe = feeds.astype(np.int64)
+        fe.setflags(write=False)
+        object.__setattr__(self, "feeds", fe)
+        if np.all(mu < 0):  # the linear gain is finite only below the bifurcation
+            gain, j, w = peak_gain(self.cf_rad_s, self.mu, kappa, fe)
+            if gain > GAIN_WARN_DB:
+                warnings.warn(
+                    f"Cochlea: small-signal gain {gain:.0f} dB at oscillator {j} ({w / (2 * np.pi):.4g} Hz): above "
+                    f"{GAIN_WARN_DB:g} dB the chain sits at |z| ~ 1 for any audible input (no compression range); "
+                    "use fewer sections per chain (interleaved chains, Cochlea.greenwood(chains=k)), a coupling "
+                    "below 1, or a more negative mu", UserWarning, stacklevel=3)
 
     @classmethod
     def geometric(
@@ -83,6 +111,37 @@ class Cochlea:
         return cls(cf_rad_s=cf, mu=mu, coupling=coupling)
 
     @classmethod
+    def greenwood(cls, n: int, low_hz: float = 20.0, high_hz: float = 20000.0, species: str = "human",
+                  mu: ArrayLike = -0.05, coupling: float = 1.0, chains: int = 1,
+                  constants: tuple[float, float, float] | None = None) -> Cochlea:
+        """CFs on Greenwood's frequency-position map ``f = A (10^(a x) - k)`` (x the relative distance from the
+        apex), ``n`` places equally spaced in x from ``high_hz`` (base, oscillator 1) to ``low_hz``.
+
+        ``species="human"``: A = 165.4 Hz, a = 2.1, k = 0.88 (Greenwood 1990, J. Acoust. Soc. Am. 87, 2592).
+        Other species: pass ``constants=(A, a, k)`` from the source you cite. ``chains=k`` interleaves k chains of
+        the paper's kind (oscillator j driven by j - k), which keeps each chain's small-signal gain near the
+        paper's instead of letting it grow with the density of the map.
+        """
+        if int(n) != n or n < 1:
+            raise InputError(f"n: need an integer >= 1, got {n!r}")
+        if int(chains) != chains or not 1 <= chains <= n:
+            raise InputError(f"chains: need an integer in 1..n ({n}), got {chains!r}")
+        if not (np.isfinite(low_hz) and np.isfinite(high_hz) and 0 < low_hz < high_hz):
+            raise InputError(f"low_hz, high_hz: need 0 < low_hz < high_hz, got {low_hz!r}, {high_hz!r}")
+        if constants is None:
+            if species not in GREENWOOD:
+                raise InputError(f"species: constants are included for {', '.join(GREENWOOD)} only; pass "
+                                 "constants=(A, a, k) for another species")
+            constants = GREENWOOD[species]
+        A, a, k = (float(v) for v in constants)
+        if not (A > 0 and a > 0 and low_hz / A + k > 0):
+            raise InputError("constants: need A > 0, a > 0 and low_hz / A + k > 0")
+        x = np.linspace(np.log10(high_hz / A + k) / a, np.log10(low_hz / A + k) / a, int(n))
+        cf_hz = A * (10.0 ** (a * x) - k)
+        feeds = np.arange(int(n)) - int(chains)
+        return cls(cf_rad_s=2.0 * np.pi * cf_hz, mu=mu, coupling=coupling, feeds=np.maximum(feeds, -1))
+
+    @classmethod
     def from_hz(cls, cf_hz: ArrayLike, mu: ArrayLike = -0.05, coupling: float = 1.0) -> Cochlea:
         """Chain from CFs given in Hz (stored in rad/s), base (highest CF) first."""
         return cls(cf_rad_s=2.0 * np.pi * np.asarray(cf_hz, dtype=float), mu=mu, coupling=coupling)
@@ -91,6 +150,12 @@ class Cochlea:
     def paper(cls) -> Cochlea:
         """The paper's chain: N = 10, mu = -0.05, w_1 = 1e5 rad/s, gamma = 2, kappa = 1."""
         return cls.geometric(10, 1e5, 2.0, -0.05, 1.0)
+
+    def small_signal_gain(self, freq_hz: ArrayLike):
+        """See :func:`hopfcochlea.linear.small_signal_gain`."""
+        from .linear import small_signal_gain
+
+        return small_signal_gain(self, freq_hz)
 
     @property
     def n(self) -> int:
@@ -119,10 +184,11 @@ class Cochlea:
             np.array_equal(self.cf_rad_s, other.cf_rad_s)
             and np.array_equal(self.mu, other.mu)
             and self.coupling == other.coupling
+            and np.array_equal(self.feeds, other.feeds)
         )
 
     def __hash__(self) -> int:
-        return hash((self.cf_rad_s.tobytes(), self.mu.tobytes(), self.coupling))
+        return hash((self.cf_rad_s.tobytes(), self.mu.tobytes(), self.coupling, self.feeds.tobytes()))
 
     def attrs(self) -> dict:
         """Model parameters as netCDF-safe attributes (per-oscillator values are in :meth:`coords`)."""
@@ -132,13 +198,18 @@ class Cochlea:
             "n_oscillators": self.n,
             "mu": float(self.mu[0]) if np.ptp(self.mu) == 0 else "varies along the chain (see the mu coordinate)",
             "coupling": self.coupling,
+            "topology": "one chain (feeds[j] = j - 1)" if np.array_equal(self.feeds, np.arange(-1, self.n - 1))
+            else "feed-forward graph (see the feeds coordinate)",
         }
 
     def coords(self) -> dict:
-        """The per-oscillator coordinates of every result: ``oscillator``, ``cf_rad_s``, ``cf_hz``, ``mu``."""
+        """The per-oscillator coordinates of every result: ``oscillator``, ``cf_rad_s``, ``cf_hz``, ``mu``,
+        ``feeds``."""
         return {
             "oscillator": ("oscillator", self.oscillator, {"long_name": "oscillator j (1 = base)", "units": "1"}),
             "cf_rad_s": ("oscillator", self.cf_rad_s, {"long_name": "characteristic frequency w_j", "units": RAD_S}),
             "cf_hz": ("oscillator", self.cf_hz, {"long_name": "characteristic frequency w_j / 2 pi", "units": HZ}),
             "mu": ("oscillator", self.mu, {"long_name": "bifurcation parameter mu_j (Eq. 1)", "units": "1"}),
+            "feeds": ("oscillator", self.feeds + 1, {"long_name": "oscillator driving j (1-based; 0 = the input)",
+                                                      "units": "1"}),
         }

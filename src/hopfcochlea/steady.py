@@ -214,7 +214,8 @@ def solve_two_tone(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarra
     f, g = f.astype(complex), g.astype(complex)
     if opts.path == "hb":
         coef, k_used, resid, iters, status, tail, floq = hb.solve(cf, mu, kappa, wp, D, f, g, opts.k_min, opts.k_max,
-                                                                  STABILITY[opts.stability], progress)
+                                                                  STABILITY[opts.stability], progress,
+                                                                  feeds=cochlea.feeds)
         K = (coef.shape[-1] - 1) // 2
         out = {"spectrum": coef, "n_harmonics": k_used, "residual": resid, "iterations": iters, "truncation": tail,
                "status": status, "K": K}
@@ -225,7 +226,7 @@ def solve_two_tone(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarra
             if k2 > 1024:  # cannot double: no verdict rather than a comparison of K with itself
                 out["doubling_change"] = np.full(status.shape, np.nan)
             else:
-                big = hb.solve(cf, mu, kappa, wp, D, f, g, k2, k2, 0)[0]
+                big = hb.solve(cf, mu, kappa, wp, D, f, g, k2, k2, 0, feeds=cochlea.feeds)[0]
                 big = big[..., k2 - K : k2 + K + 1]
                 scale = np.maximum(np.abs(coef).max(axis=-1), 1e-300)
                 out["doubling_change"] = np.abs(big - coef).max(axis=-1) / scale
@@ -235,7 +236,7 @@ def solve_two_tone(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarra
 
         coef, status, change, sim_t, steps, step_change, k_res = td.td_two_tone(
             cf, mu, kappa, wp, D, f, g, opts.rtol / 2.0, td.step_size_constant(opts.rtol), opts.max_time_s,
-            TD_HARMONICS, 16, opts.verify_step, progress=progress)
+            TD_HARMONICS, 16, opts.verify_step, progress=progress, feeds=cochlea.feeds)
         out = {"spectrum": coef, "status": status, "change": change, "simulated_time_s": sim_t, "n_steps": steps,
                "n_harmonics": k_res, "K": TD_HARMONICS}
         if opts.stability != "none":  # the contraction bound from the time domain's own coefficients
@@ -300,7 +301,7 @@ def _tones_quasi(cochlea: Cochlea, stim: Tones, opts: Options, progress) -> xr.D
     from .solvers import quasi_periodic as qp
 
     res = qp.solve(cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, stim.freq_rad_s, stim.complex_amplitudes(),
-                   opts.rtol, opts.max_time_s, progress)
+                   opts.rtol, opts.max_time_s, progress, feeds=cochlea.feeds)
     N = cochlea.n
     solved = {"status": res.status, "change": np.full(N, res.change), "simulated_time_s": np.full(N,
               res.simulated_time_s), "n_steps": np.full(N, res.n_steps)}

@@ -244,27 +244,36 @@ def hill_max_real(c: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.ndar
 
 def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D: np.ndarray, f: np.ndarray, g: np.ndarray,
           K_min: int, K_max: int, stability: int = 1, progress: Callable[[int, int], None] | None = None,
-          tol: float = TOL, tol_k: float = TOL_K, max_iter: int = MAX_ITER) -> tuple[np.ndarray, ...]:
+          tol: float = TOL, tol_k: float = TOL_K, max_iter: int = MAX_ITER,
+          feeds: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
     """Two-tone steady states of the whole chain at every point (1-D ``wp, D, f, g``), oscillator by oscillator.
 
     ``stability``: 0 none, 1 the contraction bound, 2 Hill-matrix exponents. Returns coefficients (B, N, 2K + 1)
     with K the largest reached, and per (point, oscillator) the K used, residual, Newton iterations, status,
     truncation estimate and Floquet value. Downstream of a failed oscillator the status is
-    ``input_not_converged``. ``progress(done, N)`` is called after each oscillator.
+    ``input_not_converged``. ``feeds[j]``: the oscillator driving j (-1: the input; default the paper's chain).
+    ``progress(done, N)`` is called after each oscillator.
     """
     B, N = f.size, cf.size
-    F = np.zeros((B, 3), dtype=complex)
-    F[:, 1], F[:, 2] = f, g
+    feeds = np.arange(-1, N - 1) if feeds is None else feeds
+    external = np.zeros((B, 3), dtype=complex)
+    external[:, 1], external[:, 2] = f, g
+    solved_ok = []
     cols = {name: np.zeros((B, N), dtype=dt) for name, dt in (("k", np.int64), ("resid", float), ("iters", np.int64),
                                                                ("status", np.int64), ("tail", float), ("floq", float))}
     cols["floq"][:] = np.nan
     coefs = []
-    upstream_ok = np.ones(B, bool)
     for j in range(N):
+        src = feeds[j]
+        if src < 0:
+            F, upstream_ok = external, np.ones(B, bool)
+        else:
+            F, upstream_ok = kappa * coefs[src], solved_ok[src]
+            F = np.where(np.isfinite(F).all(axis=1, keepdims=True), F, np.nan)
         c, k, rn, it, st, tl = solve_oscillator(F, cf[j], mu[j], wp, D, K_min, K_max, tol, tol_k, max_iter)
         coefs.append(c)
         st = np.where(upstream_ok, st, INPUT_NOT_CONVERGED)
-        upstream_ok &= st == OK
+        solved_ok.append(st == OK)
         for name, v in (("k", k), ("resid", rn), ("iters", it), ("status", st), ("tail", tl)):
             cols[name][:, j] = v
         good = np.isfinite(c).all(axis=1)
@@ -272,8 +281,6 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D: np.nd
             cols["floq"][good, j] = floquet_bound(c[good], cf[j], mu[j])
         elif stability == 2:
             cols["floq"][good, j] = hill_max_real(c[good], cf[j], mu[j], wp[good], D[good])
-        F = kappa * np.nan_to_num(c, nan=0.0) if not good.all() else kappa * c
-        F[~good] = np.nan
         if progress is not None:
             progress(j + 1, N)
     K = max((c.shape[-1] - 1) // 2 for c in coefs)

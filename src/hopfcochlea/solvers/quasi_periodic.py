@@ -37,7 +37,8 @@ class QuasiPeriodicResult:
 
 
 def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, freq_rad_s: np.ndarray, amp: np.ndarray, rtol: float,
-          max_time_s: float, progress: Callable[[float, float], None] | None = None) -> QuasiPeriodicResult:
+          max_time_s: float, progress: Callable[[float, float], None] | None = None,
+          feeds: np.ndarray | None = None) -> QuasiPeriodicResult:
     """Integrate until two demodulation windows agree to ``rtol`` or ``max_time_s`` is spent.
 
     ``progress(t, max_time_s)`` is called after every window.
@@ -58,6 +59,7 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, freq_rad_s: np.ndarray, 
     every = max(1, int(np.pi / (16.0 * nu_max * h)))
     n_win = every * int(np.ceil(n_win / every))
     N = cf.size
+    feeds = np.arange(-1, N - 1) if feeds is None else np.asarray(feeds, dtype=np.int64)
     u = np.zeros(N, dtype=complex)
     t = 0.0
     prev = None
@@ -69,7 +71,7 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, freq_rad_s: np.ndarray, 
     while t < max_time_s:
         rec = np.empty((n_win // every, N), dtype=complex)
         t0 = t
-        t = td.integrate_chain(u, cf, mu, kappa, w_ref, amp, nu, t0, h, n_win, every, rec)
+        t = td.integrate_chain(u, cf, mu, kappa, feeds, w_ref, amp, nu, t0, h, n_win, every, rec)
         steps += n_win
         if not np.isfinite(t):
             status[:] = NON_FINITE

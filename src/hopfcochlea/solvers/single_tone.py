@@ -18,11 +18,13 @@ from .cubic import cubic_root
 
 
 def single_tone_cascade(
-    cf_rad_s: np.ndarray, mu: np.ndarray, coupling: float, freq_rad_s: np.ndarray, amplitude: np.ndarray
+    cf_rad_s: np.ndarray, mu: np.ndarray, coupling: float, freq_rad_s: np.ndarray, amplitude: np.ndarray,
+    feeds: np.ndarray | None = None,
 ) -> np.ndarray:
     """Complex steady amplitudes ``u_j`` (shape ``broadcast(freq, amplitude).shape + (N,)``).
 
-    ``amplitude`` may be complex (the input's phase is carried through). Requires mu_j <= 0.
+    ``amplitude`` may be complex (the input's phase is carried through). ``feeds[j]``: the oscillator driving j
+    (-1: the input; default the paper's chain). Requires mu_j <= 0.
     """
     cf = np.asarray(cf_rad_s, dtype=float)
     mu = np.asarray(mu, dtype=float)
@@ -30,11 +32,10 @@ def single_tone_cascade(
         raise InputError("mu > 0: the single-tone steady state is not unique")
     w, a = np.broadcast_arrays(np.asarray(freq_rad_s, dtype=float), np.asarray(amplitude, dtype=complex))
     out = np.empty(w.shape + (cf.size,), dtype=complex)
-    forcing = a.astype(complex)
+    feeds = np.arange(-1, cf.size - 1) if feeds is None else feeds
     for j in range(cf.size):
+        forcing = a.astype(complex) if feeds[j] < 0 else coupling * out[..., feeds[j]]
         detuning = w / cf[j] - 1.0
         x = cubic_root(-mu[j], detuning * detuning, np.abs(forcing) ** 2)
-        u = forcing / ((x - mu[j]) + 1j * detuning)
-        out[..., j] = u
-        forcing = coupling * u
+        out[..., j] = forcing / ((x - mu[j]) + 1j * detuning)
     return out

@@ -63,8 +63,9 @@ def lawson_rk4(u, E, E2, h, w, f1, f2, f3, f4):
 
 
 @njit(cache=True, nogil=True)
-def integrate_chain(u, cf, mu, kappa, w_ref, amp, nu, t0, h, n_steps, record_every, out):
-    """Integrate the whole chain for ``n_steps`` steps of size ``h`` from time ``t0`` (in place on ``u``).
+def integrate_chain(u, cf, mu, kappa, feeds, w_ref, amp, nu, t0, h, n_steps, record_every, out):
+    """Integrate the whole chain for ``n_steps`` steps of size ``h`` from time ``t0`` (in place on ``u``);
+    oscillator j is driven by ``feeds[j]`` (-1: the input; feeds[j] < j).
 
     Input ``F_ext e^{-i w_r t} = sum_k amp_k e^{i nu_k t}`` (``amp`` complex, ``nu_k = w_k - w_r``).
     Every ``record_every`` steps the state is written to ``out[r, :]`` (``out`` may have 0 rows).
@@ -73,6 +74,11 @@ def integrate_chain(u, cf, mu, kappa, w_ref, amp, nu, t0, h, n_steps, record_eve
     N = cf.size
     E = np.exp((cf * (mu + 1j) - 1j * w_ref) * (0.5 * h))
     E2 = E * E
+    # each oscillator's state at the four stages: the forcing of the oscillators it drives
+    s1 = np.empty(N, dtype=np.complex128)
+    s2 = np.empty(N, dtype=np.complex128)
+    s3 = np.empty(N, dtype=np.complex128)
+    s4 = np.empty(N, dtype=np.complex128)
     n_rec = out.shape[0]
     rec = 0
     t = t0
@@ -87,11 +93,14 @@ def integrate_chain(u, cf, mu, kappa, w_ref, amp, nu, t0, h, n_steps, record_eve
             fa += amp[k] * np.exp(1j * nu[k] * t)
             fb += amp[k] * np.exp(1j * nu[k] * (t + 0.5 * h))
             fc += amp[k] * np.exp(1j * nu[k] * (t + h))
-        p1, p2, p3, p4 = fa, fb, fb, fc
         for j in range(N):
-            old = u[j]
-            u[j], s2, s3, s4 = lawson_rk4(old, E[j], E2[j], h, cf[j], p1, p2, p3, p4)
-            p1, p2, p3, p4 = kappa * old, kappa * s2, kappa * s3, kappa * s4
+            src = feeds[j]
+            if src < 0:
+                p1, p2, p3, p4 = fa, fb, fb, fc
+            else:
+                p1, p2, p3, p4 = kappa * s1[src], kappa * s2[src], kappa * s3[src], kappa * s4[src]
+            s1[j] = u[j]
+            u[j], s2[j], s3[j], s4[j] = lawson_rk4(u[j], E[j], E2[j], h, cf[j], p1, p2, p3, p4)
         if not np.isfinite(u[N - 1]):
             return np.nan
         t = t0 + (s + 1) * h
@@ -319,7 +328,8 @@ def td_batch(u0, F, w, mu, wp, D, rtol, c_h, max_time, K_out, min_steps, verify)
 
 def td_two_tone(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D: np.ndarray, f: np.ndarray,
                 g: np.ndarray, rtol: float, c_h: float, max_time: float, K_out: int, min_steps: int, verify: bool,
-                progress: Callable[[int, int], None] | None = None) -> tuple[np.ndarray, ...]:
+                progress: Callable[[int, int], None] | None = None,
+                feeds: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
     """Two-tone steady states at every point (1-D ``wp, D, f, g``), oscillator by oscillator: each driven by the
     converged periodic output of the one before (its harmonics above 1e-16 of the largest), started from the
     mean-field guess of its input (``coefficients.mean_field_guess``, as harmonic balance is), the points of one
@@ -330,13 +340,18 @@ def td_two_tone(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D:
     ``progress(done, total)`` is called as chunks of points finish, counting (point, oscillator) solves.
     """
     B, N = f.size, cf.size
-    F = np.zeros((B, 3), dtype=complex)
-    F[:, 1], F[:, 2] = f, g
+    feeds = np.arange(-1, N - 1) if feeds is None else feeds
+    external = np.zeros((B, 3), dtype=complex)
+    external[:, 1], external[:, 2] = f, g
     out = [[] for _ in range(7)]
-    upstream_ok = np.ones(B, bool)
+    forward, solved_ok = [], []  # per oscillator: every resolved harmonic (the next one's input), status ok
     chunk = max(1, min(16, B // (4 * (os.cpu_count() or 1))))
     slices = [slice(s, min(s + chunk, B)) for s in range(0, B, chunk)]
     for j in range(N):
+        if feeds[j] < 0:
+            F, upstream_ok = external, np.ones(B, bool)
+        else:
+            F, upstream_ok = kappa * forward[feeds[j]], solved_ok[feeds[j]]
         Kf = (F.shape[1] - 1) // 2
         guess, _ = mean_field_guess(F, detuning(Kf, cf[j], mu[j], wp, D))
         u0 = guess.sum(axis=1)  # the guess at t = 0
@@ -354,13 +369,13 @@ def td_two_tone(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D:
         res = [np.concatenate([pad(p[0], k) for p in parts])] + [np.concatenate([p[m] for p in parts])
                                                                   for m in range(1, 7)]
         res[1] = np.where(upstream_ok, res[1], INPUT_NOT_CONVERGED)
-        upstream_ok &= res[1] == OK
+        solved_ok.append(res[1] == OK)
+        forward.append(res[0])
         kept = pad(res[0], K_out)
         kept[~np.isfinite(res[0]).all(axis=1)] = np.nan  # a point never integrated has no component at all
         out[0].append(kept)
         for m in range(1, 7):
             out[m].append(res[m])
-        F = kappa * res[0]
     return (np.stack(out[0], axis=1), *(np.stack(a, axis=1) for a in out[1:]))
 
 
