@@ -4,7 +4,8 @@ With M >= 3 incommensurate tones the response lives on an (M-1)-torus: it is not
 whole chain is integrated (``time_domain.integrate_chain``, Lawson RK4 in the frame rotating at the mean of the
 extreme frequencies) and each tone is demodulated with a 4-term Blackman-Harris window over a window that
 resolves the closest pair of tones 64 bins apart. Steady state: two successive windows agree to ``rtol`` on
-every tone above 1e-9 of the oscillator's largest response, after allowing for the window's leakage.
+every tone above 1e-6 of the oscillator's largest response (10x the window's leakage), after allowing for the
+leakage; a tone below that floor is known to the leakage, ~1e-7 of the largest response, in absolute terms.
 """
 
 from __future__ import annotations
@@ -87,7 +88,9 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, freq_rad_s: np.ndarray, 
             # changes below twice that are leakage, not transient
             big = np.abs(rec).max(axis=0, keepdims=True)  # the whole response, not only the tones
             excess = np.maximum(np.abs(cur - prev) - 2.0 * DEMOD_LEAK * big, 0.0)
-            keep = np.abs(cur) > 1e-9 * big
+            # a tone whose response is within the leakage floor cannot be demodulated to a relative tolerance
+            # (a -200 dB tone is leakage only): it is held to the floor, absolutely, not tested relatively
+            keep = np.abs(cur) > 10.0 * DEMOD_LEAK * big
             change = float(np.max(excess[keep] / np.abs(cur)[keep], initial=0.0))
             if change <= rtol:
                 status[:] = OK
