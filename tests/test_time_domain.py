@@ -94,7 +94,8 @@ def test_three_tones_windowed_demodulation(paper):
 
 
 def test_not_converged_is_reported():
-    c = Cochlea(cf_rad_s=[1e3], mu=-1e-6)  # settles in ~ 1e3 s
+    with pytest.warns(UserWarning, match="small-signal gain 120 dB"):  # 1/|mu| = 1e6: a true warning
+        c = Cochlea(cf_rad_s=[1e3], mu=-1e-6)  # settles in ~ 1e3 s
     with pytest.raises(NotConvergedError) as info:
         steady_state(c, TwoTone(0.0, 0.0, 2.0, probe_rad_s=1e3), method="time", max_time_s=0.01)
     ds = info.value.dataset
