@@ -19,6 +19,8 @@ _EXPORTS = {
     "steady_state": "steady",
     "single_tone_response": "exact",
     "Status": "status",
+    "Waveform": "waveform",
+    "small_signal_gain": "linear",
     "HopfCochleaError": "errors",
     "InputError": "errors",
     "NotConvergedError": "errors",

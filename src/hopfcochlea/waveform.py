@@ -1,0 +1,228 @@
+"""Sampled sounds: calibrated real waveforms, audio files and the stimuli physiologists use.
+
+Calibration (the paper's convention, Sec. II, carried over to real sounds): a sine whose RMS level is L dB SPL is
+the paper's tone of L dB SPL, whose forcing is ``1e-4 * 10**(L/20) * e^{i w t}``; its real samples therefore have
+peak amplitude ``a = 1e-4 * 10**(L/20)`` and RMS ``a / sqrt(2)``. Uncalibrated samples are in the model's
+amplitude units: a sine of peak amplitude ``a`` enters as the forcing ``a e^{i w t}`` (docs/numerics.md Sec. 1.2).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .errors import InputError
+from .units import db_spl_to_amplitude
+
+
+def _level(name: str, level_db: float) -> float:
+    if not np.isfinite(level_db):
+        raise InputError(f"{name}: must be finite, got {level_db!r}")
+    return float(db_spl_to_amplitude(level_db))
+
+
+def _grid(duration_s: float, sample_rate_hz: float) -> np.ndarray:
+    if not (np.isfinite(sample_rate_hz) and sample_rate_hz > 0):
+        raise InputError(f"sample_rate_hz: must be finite and positive, got {sample_rate_hz!r}")
+    if not (np.isfinite(duration_s) and duration_s > 0):
+        raise InputError(f"duration_s: must be finite and positive, got {duration_s!r}")
+    n = int(round(duration_s * sample_rate_hz))
+    if n < 1:
+        raise InputError(f"duration_s: {duration_s:g} s is shorter than one sample at {sample_rate_hz:g} Hz")
+    return np.arange(n) / sample_rate_hz
+
+
+def _ramp(x: np.ndarray, ramp_s: float, sample_rate_hz: float) -> np.ndarray:
+    """Raised-cosine onset and offset ramps of ``ramp_s`` seconds each."""
+    if not (np.isfinite(ramp_s) and ramp_s >= 0):
+        raise InputError(f"ramp_s: must be finite and >= 0, got {ramp_s!r}")
+    m = min(int(round(ramp_s * sample_rate_hz)), x.size // 2)
+    if m > 0:
+        r = 0.5 - 0.5 * np.cos(np.pi * (np.arange(m) + 0.5) / m)
+        x = x.copy()
+        x[:m] *= r
+        x[-m:] *= r[::-1]
+    return x
+
+
+@dataclass(frozen=True, eq=False)
+class Waveform:
+    """A real sound ``p(t)`` sampled at ``sample_rate_hz``, in the model's amplitude units (see the module)."""
+
+    samples: np.ndarray
+    sample_rate_hz: float
+
+    def __post_init__(self) -> None:
+        try:
+            x = np.array(self.samples, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError("samples: need real numbers") from None
+        if x.ndim != 1:
+            raise InputError(f"samples: need a 1-D array (one channel), got shape {x.shape}")
+        if x.size == 0:
+            raise InputError("samples: the waveform is empty (zero length)")
+        bad = ~np.isfinite(x)
+        if bad.any():
+            raise InputError(f"samples: {int(bad.sum())} non-finite value(s) (NaN or inf), first at sample "
+                             f"{int(np.argmax(bad))}")
+        fs = float(self.sample_rate_hz)
+        if not (np.isfinite(fs) and fs > 0):
+            raise InputError(f"sample_rate_hz: must be finite and positive, got {self.sample_rate_hz!r}")
+        x.setflags(write=False)
+        object.__setattr__(self, "samples", x)
+        object.__setattr__(self, "sample_rate_hz", fs)
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.samples.size)
+
+    @property
+    def duration_s(self) -> float:
+        return self.n_samples / self.sample_rate_hz
+
+    @property
+    def time_s(self) -> np.ndarray:
+        return np.arange(self.n_samples) / self.sample_rate_hz
+
+    @property
+    def rms(self) -> float:
+        return float(np.sqrt(np.mean(self.samples**2)))
+
+    @property
+    def level_db(self) -> float:
+        """RMS level in dB SPL by the package's calibration (a sine of peak 1e-4 is 0 dB SPL)."""
+        with np.errstate(divide="ignore"):
+            return float(20.0 * np.log10(np.sqrt(2.0) * self.rms / 1e-4))
+
+    # -- calibration -------------------------------------------------------------------------------------------
+    def at_level(self, db_spl: float) -> Waveform:
+        """Scaled so that its RMS level is ``db_spl`` (a sine then has peak ``1e-4 * 10**(L/20)``)."""
+        target = _level("db_spl", db_spl) / np.sqrt(2.0)
+        if self.rms == 0.0:
+            raise InputError("at_level: the waveform is all zeros, so it cannot be calibrated to a level")
+        return Waveform(self.samples * (target / self.rms), self.sample_rate_hz)
+
+    def at_full_scale(self, db_spl: float) -> Waveform:
+        """Samples read as digital values (full scale = 1) with a full-scale sine at ``db_spl``."""
+        return Waveform(self.samples * _level("db_spl", db_spl), self.sample_rate_hz)
+
+    # -- files -------------------------------------------------------------------------------------------------
+    @classmethod
+    def read(cls, path: str | os.PathLike, channel: int | str | None = None) -> Waveform:
+        """A WAV, FLAC or OGG file through soundfile, as digital samples (full scale 1; calibrate with
+        :meth:`at_level` or :meth:`at_full_scale`). Multichannel files need ``channel``: an index or ``"mean"``."""
+        import soundfile as sf
+
+        try:
+            data, fs = sf.read(os.fspath(path), dtype="float64", always_2d=True)
+        except FileNotFoundError:
+            raise InputError(f"{os.fspath(path)!r}: no such file") from None
+        except (sf.LibsndfileError, RuntimeError, OSError) as exc:
+            raise InputError(f"{os.fspath(path)!r}: not a readable audio file ({str(exc).strip()})") from None
+        n_ch = data.shape[1]
+        if n_ch > 1 and channel is None:
+            raise InputError(f"{os.fspath(path)!r} has {n_ch} channels: choose one with channel=0..{n_ch - 1} "
+                             "or channel='mean'")
+        if channel is None or (channel == 0 and n_ch == 1):
+            x = data[:, 0]
+        elif channel == "mean":
+            x = data.mean(axis=1)
+        elif isinstance(channel, int | np.integer) and 0 <= channel < n_ch:
+            x = data[:, int(channel)]
+        else:
+            raise InputError(f"channel: {channel!r} is not one of 0..{n_ch - 1} or 'mean' ({os.fspath(path)!r} "
+                             f"has {n_ch} channel(s))")
+        if x.size == 0:
+            raise InputError(f"{os.fspath(path)!r}: the file holds no samples")
+        return cls(x, float(fs))
+
+    def write(self, path: str | os.PathLike, full_scale_db: float | None = None) -> None:
+        """Write 32-bit float samples (``full_scale_db``: the level of a digital full-scale sine; None writes the
+        model's amplitude units as they are), atomically."""
+        import soundfile as sf
+
+        from .io import atomic_path
+
+        scale = 1.0 if full_scale_db is None else 1.0 / _level("full_scale_db", full_scale_db)
+        path = os.fspath(path)
+        with atomic_path(path) as tmp:
+            sf.write(tmp, self.samples * scale, int(round(self.sample_rate_hz)), subtype="FLOAT",
+                     format=os.path.splitext(path)[1].lstrip(".").upper() or "WAV")
+
+    # -- generators --------------------------------------------------------------------------------------------
+    @classmethod
+    def tone(cls, freq_hz: float, level_db: float, duration_s: float, sample_rate_hz: float, ramp_s: float = 0.005,
+             phase_rad: float = 0.0) -> Waveform:
+        """``a cos(2 pi f t + phi)`` with ``a = 1e-4 * 10**(L/20)`` and raised-cosine ramps."""
+        return cls.tones([freq_hz], [level_db], duration_s, sample_rate_hz, ramp_s, [phase_rad])
+
+    @classmethod
+    def tones(cls, freq_hz: ArrayLike, level_db: ArrayLike, duration_s: float, sample_rate_hz: float,
+              ramp_s: float = 0.005, phase_rad: ArrayLike | None = None) -> Waveform:
+        """A sum of tones (e.g. probe + suppressor), each calibrated as :meth:`tone`."""
+        t = _grid(duration_s, sample_rate_hz)
+        f = np.atleast_1d(np.asarray(freq_hz, float))
+        lev = np.broadcast_to(np.asarray(level_db, float), f.shape)
+        ph = np.zeros_like(f) if phase_rad is None else np.broadcast_to(np.asarray(phase_rad, float), f.shape)
+        if not (np.all(np.isfinite(f)) and np.all(f > 0) and np.all(f < sample_rate_hz / 2)):
+            raise InputError(f"freq_hz: need finite frequencies in (0, {sample_rate_hz / 2:g}) Hz (below Nyquist)")
+        amp = np.array([_level("level_db", v) for v in lev])
+        x = np.sum(amp[:, None] * np.cos(2 * np.pi * f[:, None] * t[None, :] + ph[:, None]), axis=0)
+        return cls(_ramp(x, ramp_s, sample_rate_hz), sample_rate_hz)
+
+    @classmethod
+    def click(cls, level_db: float, duration_s: float, sample_rate_hz: float, delay_s: float = 0.0,
+              click_s: float | None = None) -> Waveform:
+        """A rectangular click of ``click_s`` (default one sample) after ``delay_s``, its peak at the peak of a sine
+        of ``level_db`` (peak-equivalent SPL)."""
+        t = _grid(duration_s, sample_rate_hz)
+        width = 1 if click_s is None else int(round(click_s * sample_rate_hz))
+        start = int(round(delay_s * sample_rate_hz))
+        if width < 1 or start < 0 or start + width > t.size:
+            raise InputError("click: delay_s and click_s must place at least one sample inside the duration")
+        x = np.zeros(t.size)
+        x[start : start + width] = _level("level_db", level_db)
+        return cls(x, sample_rate_hz)
+
+    @classmethod
+    def noise(cls, level_db: float, duration_s: float, sample_rate_hz: float, color: str = "white", seed: int = 0,
+              ramp_s: float = 0.005) -> Waveform:
+        """Gaussian noise, ``color="white"`` (flat spectrum) or ``"pink"`` (power ~ 1/f above the lowest
+        frequency bin), reproducible from ``seed``, at the RMS level ``level_db``."""
+        t = _grid(duration_s, sample_rate_hz)
+        x = np.random.default_rng(seed).standard_normal(t.size)
+        if color == "pink":
+            X = np.fft.rfft(x)
+            f = np.fft.rfftfreq(t.size, 1.0 / sample_rate_hz)
+            X[1:] /= np.sqrt(f[1:] / f[1])
+            X[0] = 0.0
+            x = np.fft.irfft(X, t.size)
+        elif color != "white":
+            raise InputError(f"color: 'white' or 'pink', got {color!r}")
+        return cls(_ramp(x, ramp_s, sample_rate_hz), sample_rate_hz).at_level(level_db)
+
+    # -- combining ---------------------------------------------------------------------------------------------
+    def __add__(self, other: Waveform) -> Waveform:
+        """Sample by sample sum (the shorter padded with silence); the sample rates must agree."""
+        if not isinstance(other, Waveform):
+            return NotImplemented
+        self._same_rate(other)
+        n = max(self.n_samples, other.n_samples)
+        return Waveform(np.pad(self.samples, (0, n - self.n_samples)) + np.pad(other.samples, (0, n - other.n_samples)),
+                        self.sample_rate_hz)
+
+    @classmethod
+    def concat(cls, waves: list[Waveform]) -> Waveform:
+        """One after the other (same sample rate)."""
+        if not waves:
+            raise InputError("concat: need at least one waveform")
+        for w in waves[1:]:
+            waves[0]._same_rate(w)
+        return cls(np.concatenate([w.samples for w in waves]), waves[0].sample_rate_hz)
+
+    def _same_rate(self, other: Waveform) -> None:
+        if other.sample_rate_hz != self.sample_rate_hz:
+            raise InputError(f"sample rates differ: {self.sample_rate_hz:g} Hz and {other.sample_rate_hz:g} Hz")
