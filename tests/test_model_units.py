@@ -104,8 +104,9 @@ def test_hz_constructors():
 
 
 def test_rising_cfs_warn_that_the_chain_runs_base_to_apex():
-    with pytest.warns(UserWarning, match="base"):
+    with pytest.warns(UserWarning) as record:
         Cochlea.from_hz(np.geomspace(100, 1e4, 30))
+    assert any("oscillator 1 is the base" in str(w.message) for w in record)
     import warnings
 
     with warnings.catch_warnings():

@@ -15,7 +15,7 @@ from hopfcochlea import (
     single_tone_response,
     steady_state,
 )
-from hopfcochlea.solvers import time_domain as td
+from hopfcochlea.solvers import chain
 from hopfcochlea.solvers.single_tone import single_tone_cascade
 from hopfcochlea.units import db_spl_to_amplitude
 
@@ -61,7 +61,7 @@ def test_convergence_order_is_four():
     for n in (250, 500, 1000, 2000):
         h = T / n
         u = u_exact.astype(complex).copy()  # z(0) on the exact periodic orbit
-        td.integrate_chain(u, c.cf_rad_s, c.mu, 1.0, c.feeds, 0.0, np.array([a + 0j]), np.array([w]), 0.0, h, n, 0,
+        chain.integrate_chain(u, c.cf_rad_s, c.mu, 1.0, c.feeds, 0.0, np.array([a + 0j]), np.array([w]), 0.0, h, n, 0,
                            np.empty((0, 3), complex))
         errs.append(np.max(np.abs(u - u_exact * np.exp(1j * w * T))))
         hs.append(h)
@@ -130,12 +130,12 @@ def test_chain_integrator_carries_state_across_chunks():
     nu = np.array([0.0, 1.7e4])
     h = 2e-7
     u1 = np.zeros(c.n, complex)
-    td.integrate_chain(u1, c.cf_rad_s, c.mu, 1.0, c.feeds, 6250.0, amp, nu, 0.0, h, 3000, 0,
+    chain.integrate_chain(u1, c.cf_rad_s, c.mu, 1.0, c.feeds, 6250.0, amp, nu, 0.0, h, 3000, 0,
                        np.empty((0, c.n), complex))
     u2 = np.zeros(c.n, complex)
     t = 0.0
     for n in (1000, 1500, 500):
-        t = td.integrate_chain(u2, c.cf_rad_s, c.mu, 1.0, c.feeds, 6250.0, amp, nu, t, h, n, 0,
+        t = chain.integrate_chain(u2, c.cf_rad_s, c.mu, 1.0, c.feeds, 6250.0, amp, nu, t, h, n, 0,
                                np.empty((0, c.n), complex))
     assert t == pytest.approx(3000 * h, rel=1e-14)
     np.testing.assert_allclose(u2, u1, rtol=1e-12, atol=1e-18)

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..status import NON_FINITE, OK, TIME_BUDGET
 from . import time_domain as td
+from .chain import chain_step, integrate_chain
 
 #: Leakage of Blackman-Harris demodulation over 64-bin windows, relative to an oscillator's largest
 #: component (measured 4e-8..1e-7 on the paper chain).
@@ -48,7 +49,7 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, freq_rad_s: np.ndarray, 
     w_ref = 0.5 * (w.min() + w.max())
     nu = w - w_ref
     c_h = td.step_size_constant(rtol)
-    h = td.chain_step(cf, mu, nu, amp, w_ref, c_h)
+    h = chain_step(cf, mu, nu, amp, w_ref, c_h)
     gaps = np.diff(np.sort(w))
     sigma = float(np.min(cf * np.maximum(np.abs(mu), 1e-3)))
     # a window resolves tones 64 bins apart (Blackman-Harris leakage ~DEMOD_LEAK) and outlasts the slowest decay
@@ -72,14 +73,14 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, freq_rad_s: np.ndarray, 
     while t < max_time_s:
         rec = np.empty((n_win // every, N), dtype=complex)
         t0 = t
-        t = td.integrate_chain(u, cf, mu, kappa, feeds, w_ref, amp, nu, t0, h, n_win, every, rec)
+        t = integrate_chain(u, cf, mu, kappa, feeds, w_ref, amp, nu, t0, h, n_win, every, rec)
         steps += n_win
         if not np.isfinite(t):
             status[:] = NON_FINITE
             t = t0
             break
         times = t0 + every * h * np.arange(rec.shape[0])
-        cur = td.demodulate(rec, times, nu)  # (tone, oscillator); against exp(i nu_k t): lab-frame amplitudes
+        cur = demodulate(rec, times, nu)  # (tone, oscillator); against exp(i nu_k t): lab-frame amplitudes
         bound = -cf * (np.abs(mu) + np.min(np.abs(rec) ** 2, axis=0))
         if progress is not None:
             progress(min(t, max_time_s), max_time_s)
@@ -97,3 +98,19 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, freq_rad_s: np.ndarray, 
                 break
         prev = cur
     return QuasiPeriodicResult(cur, status, change, t, steps, h, n_win * h, bound)
+
+
+def blackman_harris(n: int) -> np.ndarray:
+    """4-term Blackman-Harris window (side lobes -92 dB) for demodulating quasi-periodic responses."""
+    x = 2.0 * np.pi * np.arange(n) / n
+    return 0.35875 - 0.48829 * np.cos(x) + 0.14128 * np.cos(2 * x) - 0.01168 * np.cos(3 * x)
+
+
+def demodulate(samples: np.ndarray, times: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """Windowed (Blackman-Harris) complex amplitude of each rotating-frame frequency ``nu_k``.
+
+    ``samples`` (T, N) -> (K, N). Used where the response is not periodic (three or more tones).
+    """
+    win = blackman_harris(samples.shape[0])
+    phase = np.exp(-1j * np.outer(nu, times))  # (K, T)
+    return (phase * win) @ samples / win.sum()

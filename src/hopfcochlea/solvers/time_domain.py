@@ -8,10 +8,8 @@ Scheme: integrating-factor (Lawson) RK4 in the frame rotating at a reference fre
 the stiff linear rotation/decay ``L_j`` is integrated exactly; the step is set by the fastest remaining
 time scale (nonlinear rate ``3 w_j |u_j|^2``, forcing and detuning frequencies). Fourth order.
 
-Two engines share the step:
+The scheme (``lawson_rk4``) is shared with the whole-chain integrators of ``solvers.chain``. Here:
 
-* ``integrate_chain`` — the whole chain driven by a sum of tones, state carried across calls
-  (chunks of input), used for general stimuli and for the convergence-order test.
 * ``td_two_tone`` — two-tone steady states. The chain is feed-forward, so oscillator j is integrated
   alone, driven by the *converged periodic output* of oscillator j-1 (in the probe frame the two-tone
   response has period ``2 pi / |w_s - w_p|`` for every ratio). Each oscillator thus runs at its own step
@@ -60,53 +58,6 @@ def lawson_rk4(u, E, E2, h, w, f1, f2, f3, f4):
     s4 = E2 * u + h * E * k3
     k4 = _nl(s4, w, f4)
     return E2 * u + (h / 6.0) * (E2 * k1 + 2.0 * E * (k2 + k3) + k4), s2, s3, s4
-
-
-@njit(cache=True, nogil=True)
-def integrate_chain(u, cf, mu, kappa, feeds, w_ref, amp, nu, t0, h, n_steps, record_every, out):
-    """Integrate the whole chain for ``n_steps`` steps of size ``h`` from time ``t0`` (in place on ``u``);
-    oscillator j is driven by ``feeds[j]`` (-1: the input; feeds[j] < j).
-
-    Input ``F_ext e^{-i w_r t} = sum_k amp_k e^{i nu_k t}`` (``amp`` complex, ``nu_k = w_k - w_r``).
-    Every ``record_every`` steps the state is written to ``out[r, :]`` (``out`` may have 0 rows).
-    Returns the final time, or NaN if the state became non-finite (``u`` then holds it).
-    """
-    N = cf.size
-    E = np.exp((cf * (mu + 1j) - 1j * w_ref) * (0.5 * h))
-    E2 = E * E
-    # each oscillator's state at the four stages: the forcing of the oscillators it drives
-    s1 = np.empty(N, dtype=np.complex128)
-    s2 = np.empty(N, dtype=np.complex128)
-    s3 = np.empty(N, dtype=np.complex128)
-    s4 = np.empty(N, dtype=np.complex128)
-    n_rec = out.shape[0]
-    rec = 0
-    t = t0
-    for s in range(n_steps):
-        if record_every > 0 and s % record_every == 0 and rec < n_rec:
-            out[rec, :] = u
-            rec += 1
-        fa = 0j
-        fb = 0j
-        fc = 0j
-        for k in range(amp.size):
-            fa += amp[k] * np.exp(1j * nu[k] * t)
-            fb += amp[k] * np.exp(1j * nu[k] * (t + 0.5 * h))
-            fc += amp[k] * np.exp(1j * nu[k] * (t + h))
-        for j in range(N):
-            src = feeds[j]
-            if src < 0:
-                p1, p2, p3, p4 = fa, fb, fb, fc
-            else:
-                p1, p2, p3, p4 = kappa * s1[src], kappa * s2[src], kappa * s3[src], kappa * s4[src]
-            s1[j] = u[j]
-            u[j], s2[j], s3[j], s4[j] = lawson_rk4(u[j], E[j], E2[j], h, cf[j], p1, p2, p3, p4)
-        if not np.isfinite(u[N - 1]):
-            return np.nan
-        t = t0 + (s + 1) * h
-    if record_every > 0 and n_steps % record_every == 0 and rec < n_rec:
-        out[rec, :] = u
-    return t
 
 
 @njit(cache=True, nogil=True)
@@ -386,39 +337,10 @@ def step_size_constant(rtol: float) -> float:
     return float(min(0.4, 0.15 * (rtol / 1e-6) ** 0.25))
 
 
-def chain_step(cf: np.ndarray, mu: np.ndarray, nu: np.ndarray, amp: np.ndarray, w_ref: float, c_h: float) -> float:
-    """Fixed step for ``integrate_chain``: ``c_h`` over the fastest non-exact rate of the whole chain."""
-    fsum = float(np.sum(np.abs(amp)))
-    X = fsum ** (2.0 / 3.0)
-    detune = np.max(np.abs(np.subtract.outer(w_ref + np.asarray(nu), cf))) if len(nu) else float(np.max(cf))
-    rate = detune + float(np.max(cf * (np.abs(mu) + 3.0 * X)))
-    return c_h / rate
-
-
-def blackman_harris(n: int) -> np.ndarray:
-    """4-term Blackman-Harris window (side lobes -92 dB) for demodulating quasi-periodic responses."""
-    x = 2.0 * np.pi * np.arange(n) / n
-    return 0.35875 - 0.48829 * np.cos(x) + 0.14128 * np.cos(2 * x) - 0.01168 * np.cos(3 * x)
-
-
-def demodulate(samples: np.ndarray, times: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    """Windowed (Blackman-Harris) complex amplitude of each rotating-frame frequency ``nu_k``.
-
-    ``samples`` (T, N) -> (K, N). Used where the response is not periodic (three or more tones).
-    """
-    win = blackman_harris(samples.shape[0])
-    phase = np.exp(-1j * np.outer(nu, times))  # (K, T)
-    return (phase * win) @ samples / win.sum()
-
-
 __all__ = [
-    "integrate_chain",
     "lawson_rk4",
     "td_two_tone",
     "td_batch",
     "td_oscillator",
     "step_size_constant",
-    "chain_step",
-    "demodulate",
-    "blackman_harris",
 ]

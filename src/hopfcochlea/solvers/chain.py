@@ -1,0 +1,105 @@
+"""The whole chain integrated in time (docs/numerics.md Secs. 4.1, 4.6): Lawson RK4 steps of every oscillator,
+each driven at every stage by the stage state of the oscillator that feeds it, with the state carried across
+calls (chunks of input).
+
+* ``integrate_chain`` — the input a sum of tones (exact at any time), in a frame rotating at ``w_ref``; used for
+  three or more tones and the convergence-order test.
+* ``integrate_sampled`` — the input given at the half steps (a sampled sound, interpolated), in the lab frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .time_domain import lawson_rk4
+
+
+@njit(cache=True, nogil=True)
+def chain_rk4(u, E, E2, h, cf, kappa, feeds, fa, fb, fc, s1, s2, s3, s4):
+    """One Lawson RK4 step of the whole chain (in place on ``u``), the input at t, t + h/2, t + h being
+    ``fa, fb, fc``; oscillator j is driven by ``feeds[j]`` (-1: the input) at each stage through the stage states
+    ``s1..s4`` (work arrays). Returns False if a state became non-finite."""
+    finite = True
+    for j in range(cf.size):
+        src = feeds[j]
+        if src < 0:
+            p1, p2, p3, p4 = fa, fb, fb, fc
+        else:
+            p1, p2, p3, p4 = kappa * s1[src], kappa * s2[src], kappa * s3[src], kappa * s4[src]
+        s1[j] = u[j]
+        u[j], s2[j], s3[j], s4[j] = lawson_rk4(u[j], E[j], E2[j], h, cf[j], p1, p2, p3, p4)
+        if not np.isfinite(u[j]):
+            finite = False
+    return finite
+
+
+@njit(cache=True, nogil=True)
+def integrate_chain(u, cf, mu, kappa, feeds, w_ref, amp, nu, t0, h, n_steps, record_every, out):
+    """Integrate the whole chain for ``n_steps`` steps of size ``h`` from time ``t0`` (in place on ``u``);
+    oscillator j is driven by ``feeds[j]`` (-1: the input; feeds[j] < j).
+
+    Input ``F_ext e^{-i w_r t} = sum_k amp_k e^{i nu_k t}`` (``amp`` complex, ``nu_k = w_k - w_r``).
+    Every ``record_every`` steps the state is written to ``out[r, :]`` (``out`` may have 0 rows).
+    Returns the final time, or NaN if the state became non-finite (``u`` then holds it).
+    """
+    N = cf.size
+    E = np.exp((cf * (mu + 1j) - 1j * w_ref) * (0.5 * h))
+    E2 = E * E
+    # each oscillator's state at the four stages: the forcing of the oscillators it drives
+    s1 = np.empty(N, dtype=np.complex128)
+    s2 = np.empty(N, dtype=np.complex128)
+    s3 = np.empty(N, dtype=np.complex128)
+    s4 = np.empty(N, dtype=np.complex128)
+    n_rec = out.shape[0]
+    rec = 0
+    t = t0
+    for s in range(n_steps):
+        if record_every > 0 and s % record_every == 0 and rec < n_rec:
+            out[rec, :] = u
+            rec += 1
+        fa = 0j
+        fb = 0j
+        fc = 0j
+        for k in range(amp.size):
+            fa += amp[k] * np.exp(1j * nu[k] * t)
+            fb += amp[k] * np.exp(1j * nu[k] * (t + 0.5 * h))
+            fc += amp[k] * np.exp(1j * nu[k] * (t + h))
+        if not chain_rk4(u, E, E2, h, cf, kappa, feeds, fa, fb, fc, s1, s2, s3, s4):
+            return np.nan
+        t = t0 + (s + 1) * h
+    if record_every > 0 and n_steps % record_every == 0 and rec < n_rec:
+        out[rec, :] = u
+    return t
+
+
+@njit(cache=True, nogil=True)
+def integrate_sampled(u, cf, mu, kappa, feeds, tab, nxt, h, out):
+    """Integrate the chain (lab frame, in place on ``u``) through ``R = tab.shape[0]`` input samples of
+    ``m = tab.shape[1] // 2`` steps of size ``h`` each: ``tab[r, k]`` is the input at ``t_r + k h / 2`` and
+    ``nxt[r]`` the input at ``t_{r+1}``. The state at each ``t_r`` (before its steps) goes to ``out[r]``.
+    Returns the first sample whose steps made a state non-finite, or -1."""
+    N = cf.size
+    E = np.exp(cf * (mu + 1j) * (0.5 * h))
+    E2 = E * E
+    s1 = np.empty(N, dtype=np.complex128)
+    s2 = np.empty(N, dtype=np.complex128)
+    s3 = np.empty(N, dtype=np.complex128)
+    s4 = np.empty(N, dtype=np.complex128)
+    m = tab.shape[1] // 2
+    for r in range(tab.shape[0]):
+        out[r, :] = u
+        for s in range(m):
+            fc = tab[r, 2 * s + 2] if s < m - 1 else nxt[r]
+            if not chain_rk4(u, E, E2, h, cf, kappa, feeds, tab[r, 2 * s], tab[r, 2 * s + 1], fc, s1, s2, s3, s4):
+                return r
+    return -1
+
+
+def chain_step(cf: np.ndarray, mu: np.ndarray, nu: np.ndarray, amp: np.ndarray, w_ref: float, c_h: float) -> float:
+    """Fixed step for ``integrate_chain``: ``c_h`` over the fastest non-exact rate of the whole chain."""
+    fsum = float(np.sum(np.abs(amp)))
+    X = fsum ** (2.0 / 3.0)
+    detune = np.max(np.abs(np.subtract.outer(w_ref + np.asarray(nu), cf))) if len(nu) else float(np.max(cf))
+    rate = detune + float(np.max(cf * (np.abs(mu) + 3.0 * X)))
+    return c_h / rate
