@@ -20,6 +20,8 @@ _EXPORTS = {
     "single_tone_response": "exact",
     "Status": "status",
     "Waveform": "waveform",
+    "Stream": "listen",
+    "run": "listen",
     "small_signal_gain": "linear",
     "HopfCochleaError": "errors",
     "InputError": "errors",

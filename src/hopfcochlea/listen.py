@@ -1,0 +1,229 @@
+"""Any sound through the cochlea (paper Eq. 1 driven by a sampled waveform), streaming with carried state.
+
+Input. Eq. 1 is complex and the paper drives it with ``f e^{i w t}``; a real sound ``p(t)`` enters as its analytic
+signal ``p + i H[p]`` (``input="analytic"``, the default): a sine ``a cos(w t)`` becomes exactly the paper's tone
+``a e^{i w t}``. ``H`` is a causal linear-phase FIR Hilbert transformer (Kaiser-windowed ideal response, stop
+ripple ~1e-6) whose passband starts at ``low_hz``; its delay of D samples is compensated in the time axis.
+``input="real"`` feeds ``p`` itself: half the drive at +w plus a mirror drive at -w that intermodulates with it.
+Between samples the input is interpolated band-limited (Kaiser-windowed sinc, 2Q taps) at the half steps of the
+integrator; this adds a delay of Q samples, also compensated.
+
+Integration. Lawson RK4 in the lab frame (``solvers.chain.integrate_sampled``): ``w_j (mu_j + i)`` is exact, so
+the step is set by the model and the input, not by the sample rate: ``m`` steps per sample with ``h Lambda <=
+c_h``, Lambda the fastest non-exact rate: the largest detuning of an input frequency in (0, pi fs) from a CF
+plus the nonlinear rate ``w_j (|mu_j| + 3 X_j)`` (X_j from ``|u_j|^3 <= |F_j|`` at the declared peak level).
+``Stream.process`` carries every state (filter histories, interpolator, integrator, decimation), so any chunking
+equals the one-shot run to round-off, and memory does not grow with the length of the sound.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+from scipy import signal
+
+from .errors import InputError, NotConvergedError
+from .model import Cochlea
+from .solvers.chain import integrate_sampled
+from .solvers.time_domain import step_size_constant
+from .units import AMPLITUDE_UNITS, HZ, RAD_S, db_spl_to_amplitude
+from .waveform import Waveform
+
+#: Taps on each side of the band-limited interpolator, and its Kaiser beta.
+INTERP_HALF, INTERP_BETA = 16, 10.0
+#: Kaiser beta of the Hilbert transformer (~120 dB stop band, ripple ~1e-6).
+HILBERT_BETA = 12.3
+
+
+def hilbert_taps(sample_rate_hz: float, low_hz: float) -> np.ndarray:
+    """Odd-length Kaiser-windowed ideal Hilbert transformer ``2 / (pi n)`` (n odd), with a transition band of
+    ``low_hz`` at each end (length ~ 7.8 fs / low_hz)."""
+    n = int(np.ceil(7.8 * sample_rate_hz / low_hz)) | 1
+    k = np.arange(n) - (n - 1) // 2
+    h = np.where(k % 2 != 0, 2.0 / (np.pi * np.where(k == 0, 1, k)), 0.0)
+    return h * np.kaiser(n, HILBERT_BETA)
+
+
+def interpolator(m: int) -> np.ndarray:
+    """Weights W (2Q, 2m): the input at ``t_p + k / (2 m fs)`` is ``sum_q a[p - Q + 1 + q] W[q, k]``, a sinc
+    under a continuous Kaiser window of half-width Q centred on the fractional position."""
+    q = np.arange(2 * INTERP_HALF) - (INTERP_HALF - 1)  # tap offsets relative to sample p
+    x = (np.arange(2 * m) / (2.0 * m))[None, :] - q[:, None]
+    r = np.clip(1.0 - (x / INTERP_HALF) ** 2, 0.0, None)
+    return np.sinc(x) * np.i0(INTERP_BETA * np.sqrt(r)) / np.i0(INTERP_BETA)
+
+
+def substeps(cochlea: Cochlea, sample_rate_hz: float, peak_amplitude: float, rtol: float) -> int:
+    """Steps per sample: ``h Lambda <= c_h(rtol)`` with Lambda from the nonlinear rates at the peak input
+    (``|u|^3 <= |F|`` along the chain) and the input's bandwidth."""
+    x = np.empty(cochlea.n)
+    for j, src in enumerate(cochlea.feeds):
+        drive = peak_amplitude if src < 0 else abs(cochlea.coupling) * np.sqrt(x[src])
+        x[j] = drive ** (2.0 / 3.0)
+    w = cochlea.cf_rad_s
+    # the fastest non-exact rate: the largest detuning of an input frequency in (0, pi fs) from a CF (the
+    # Lawson integrand rotates at it) plus the nonlinear rate, as in the two-tone engine
+    rate = float(np.max(np.maximum(w, np.pi * sample_rate_hz - w) + w * (np.abs(cochlea.mu) + 3.0 * x)))
+    return max(1, int(np.ceil(rate / (sample_rate_hz * step_size_constant(rtol)))))
+
+
+@dataclass
+class Stream:
+    """Feed a sound in chunks: ``process(chunk)`` returns the outputs that became available (they lag the input by
+    the filters' delay), ``finish()`` the rest. Chunks are real samples in the model's amplitude units (calibrate
+    with :class:`Waveform` first).
+
+    ``peak_db``: the largest input level (dB SPL of a sine of that peak) the step must resolve; louder input is an
+    error rather than a silently inaccurate result. ``output_rate_hz``: the envelope as block RMS over
+    ``fs / output_rate_hz`` samples (an integer), and no complex response.
+    """
+
+    cochlea: Cochlea
+    sample_rate_hz: float
+    peak_db: float = 100.0
+    input: str = "analytic"
+    low_hz: float | None = None
+    output_rate_hz: float | None = None
+    rtol: float = 1e-4
+    _state: dict = field(default_factory=dict, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        fs = float(self.sample_rate_hz)
+        if not (np.isfinite(fs) and fs > 0):
+            raise InputError(f"sample_rate_hz: must be finite and positive, got {self.sample_rate_hz!r}")
+        if self.input not in ("analytic", "real"):
+            raise InputError(f"input: 'analytic' or 'real', got {self.input!r}")
+        if not np.isfinite(self.peak_db):
+            raise InputError(f"peak_db: must be finite, got {self.peak_db!r}")
+        if not (np.isfinite(self.rtol) and 1e-10 <= self.rtol <= 1e-2):
+            raise InputError(f"rtol: must lie in [1e-10, 1e-2], got {self.rtol!r}")
+        low = max(20.0, fs / 2000.0) if self.low_hz is None else float(self.low_hz)
+        if not (0 < low < fs / 4):
+            raise InputError(f"low_hz: need 0 < low_hz < fs / 4 = {fs / 4:g} Hz, got {low!r}")
+        self.low_hz = low
+        decim = 1
+        if self.output_rate_hz is not None:
+            ratio = fs / float(self.output_rate_hz)
+            decim = int(round(ratio))
+            if not (np.isfinite(ratio) and decim >= 1 and abs(ratio - decim) < 1e-9 * ratio):
+                raise InputError(f"output_rate_hz: must divide the sample rate {fs:g} Hz, got {self.output_rate_hz!r}")
+        peak = float(db_spl_to_amplitude(self.peak_db))
+        m = substeps(self.cochlea, fs, peak, self.rtol)
+        taps = hilbert_taps(fs, low) if self.input == "analytic" else np.zeros(1)
+        D = (taps.size - 1) // 2
+        self._state.update(
+            fs=fs, m=m, h=1.0 / (m * fs), taps=taps, D=D, W=interpolator(m), peak=peak, decim=decim,
+            x_hist=np.zeros(taps.size - 1), a_hist=np.zeros(2 * INTERP_HALF - 1, complex),
+            u=np.zeros(self.cochlea.n, complex), emitted=-(D + INTERP_HALF), block=np.zeros((0, self.cochlea.n)),
+            n_blocks=0, n_in=0, done=False)
+
+    @property
+    def delay_samples(self) -> int:
+        """Input samples by which the output lags the input (compensated in ``time_s``)."""
+        return self._state["D"] + INTERP_HALF
+
+    @property
+    def steps_per_sample(self) -> int:
+        return self._state["m"]
+
+    def process(self, chunk) -> xr.Dataset:
+        st = self._state
+        if st["done"]:
+            raise InputError("Stream: finish() was called; start a new Stream")
+        x = np.asarray(chunk, dtype=float).ravel()
+        if not np.all(np.isfinite(x)):
+            raise InputError(f"chunk: {int((~np.isfinite(x)).sum())} non-finite sample(s)")
+        st["n_in"] += x.size
+        return self._run(x)
+
+    def finish(self) -> xr.Dataset:
+        """Flush the filters with silence so that every input sample has come out (an incomplete last
+        decimation block is dropped)."""
+        if self._state["done"]:
+            raise InputError("Stream: finish() was called already")
+        out = self._run(np.zeros(self.delay_samples))
+        self._state["done"] = True
+        return out
+
+    def _run(self, x: np.ndarray) -> xr.Dataset:
+        st = self._state
+        c = self.cochlea
+        buf = np.concatenate([st["x_hist"], x])
+        L = st["taps"].size
+        if self.input == "analytic":
+            imag = signal.convolve(buf, st["taps"], mode="valid")  # sum_k h_k x_{n-k}: causal, delay D
+            real = buf[L - 1 - st["D"] : buf.size - st["D"]]
+            a = real + 1j * imag
+        else:
+            a = x.astype(complex)
+        st["x_hist"] = buf[buf.size - (L - 1):] if L > 1 else st["x_hist"]
+        abuf = np.concatenate([st["a_hist"], a])
+        if np.max(np.abs(a), initial=0.0) > 2.0 * st["peak"]:
+            raise InputError(f"the input exceeds the declared peak level (peak_db = {self.peak_db:g} dB SPL) by more "
+                             "than 6 dB; give a larger peak_db")
+        Q = INTERP_HALF
+        rows = abuf.size - 2 * Q + 1  # positions p with a[p - Q + 1 .. p + Q] available
+        out = np.zeros((max(rows, 0), c.n), complex)
+        if rows > 0:
+            win = np.lib.stride_tricks.sliding_window_view(abuf, 2 * Q)[:rows]
+            tab = win @ st["W"]
+            nxt = abuf[Q : Q + rows]  # a[p + 1]
+            bad = integrate_sampled(st["u"], c.cf_rad_s, c.mu, c.coupling, c.feeds, np.ascontiguousarray(tab), nxt,
+                                    st["h"], out)
+            if bad >= 0:
+                t = (st["emitted"] + bad) / st["fs"]
+                j = int(np.flatnonzero(~np.isfinite(st["u"]))[0]) + 1
+                raise NotConvergedError(f"the state became non-finite at t = {t:.6g} s, oscillator {j}")
+        st["a_hist"] = abuf[abuf.size - (2 * Q - 1):]
+        first = st["emitted"]
+        st["emitted"] += out.shape[0]
+        skip = max(0, -first)  # outputs before t = 0 (the filters' delay)
+        out = out[skip:]
+        return self._dataset(out, max(first, 0))
+
+    def _dataset(self, z: np.ndarray, start: int) -> xr.Dataset:
+        st = self._state
+        c = self.cochlea
+        fs = st["fs"]
+        coords = {k: xr.Variable(*v) for k, v in c.coords().items()}
+        if st["decim"] == 1:
+            env = np.abs(z)
+            t = (start + np.arange(z.shape[0])) / fs
+            data = {"response": (("time", "oscillator"), z, {"long_name": "z_j(t)", "units": AMPLITUDE_UNITS})}
+        else:  # block RMS over decim samples, the incomplete block carried to the next chunk
+            d = st["decim"]
+            power = np.concatenate([st["block"], np.abs(z) ** 2])
+            nb = power.shape[0] // d
+            env = np.sqrt(power[: nb * d].reshape(nb, d, c.n).mean(axis=1))
+            st["block"] = power[nb * d:]
+            t = ((st["n_blocks"] + np.arange(nb)) * d + 0.5 * (d - 1)) / fs
+            st["n_blocks"] += nb
+            data = {}
+        with np.errstate(divide="ignore"):
+            env_db = 20.0 * np.log10(env / 1e-4)
+        data["envelope"] = (("time", "oscillator"), env, {"long_name": "|z_j|" if st["decim"] == 1 else
+                            "block RMS of |z_j|", "units": AMPLITUDE_UNITS})
+        data["envelope_db"] = (("time", "oscillator"), env_db, {"long_name": "20 log10(|z_j| / 1e-4)",
+                               "units": "dB re the amplitude of 0 dB SPL"})
+        ds = xr.Dataset(data, coords={"time_s": ("time", t, {"units": "s", "long_name": "input time (filter delay "
+                                                          "compensated)"}), **coords})
+        ds.attrs.update(c.attrs(), sample_rate_hz=fs, input=self.input, steps_per_sample=st["m"],
+                        delay_samples=self.delay_samples, low_hz=self.low_hz, peak_db=self.peak_db,
+                        frequency_units=f"{HZ}, {RAD_S}")
+        return ds
+
+
+def run(cochlea: Cochlea, waveform: Waveform, output_rate_hz: float | None = None, *, input: str = "analytic",
+        low_hz: float | None = None, rtol: float = 1e-4) -> xr.Dataset:
+    """The response of every oscillator to ``waveform`` (one :class:`Stream`, the peak level taken from the
+    sound): ``response`` (complex z_j(t)), ``envelope`` and ``envelope_db`` over ``time`` x ``oscillator``."""
+    if not isinstance(waveform, Waveform):
+        raise InputError(f"waveform: need a Waveform, got {type(waveform).__name__}")
+    peak = max(float(np.max(np.abs(waveform.samples))), 1e-12)
+    stream = Stream(cochlea, waveform.sample_rate_hz, peak_db=float(20 * np.log10(peak / 1e-4)) + 6.0, input=input,
+                    low_hz=low_hz, output_rate_hz=output_rate_hz, rtol=rtol)
+    parts = [stream.process(waveform.samples), stream.finish()]
+    return xr.concat(parts, "time", data_vars="minimal", coords="minimal", compat="override",
+                     combine_attrs="override")

@@ -1,0 +1,102 @@
+"""Any sound through the cochlea: a sampled sine reproduces the paper's tone, chunking changes nothing, and the
+two-tone and impulse responses agree with the steady-state solvers and the linear chain."""
+
+import numpy as np
+import pytest
+
+from hopfcochlea import Cochlea, InputError, Stream, TwoTone, Waveform, run, single_tone_response, steady_state
+
+FS = 16000.0
+
+
+@pytest.mark.parametrize("model", ["paper", "greenwood", "interleaved"])
+@pytest.mark.parametrize("level", [20.0, 80.0])
+def test_a_sine_from_a_wav_file_settles_at_the_exact_cascade(tmp_path, model, level):
+    """The analytic input of a sampled sine is the paper's tone: every oscillator's |z| settles at the exact
+    single-tone response (1e-4 relative)."""
+    c, j = {"paper": (Cochlea.paper(), 4), "greenwood": (Cochlea.greenwood(12, 300.0, 6000.0, chains=3), 6),
+            "interleaved": (Cochlea.greenwood(30, 100.0, 6000.0, chains=10), 14)}[model]
+    f = float(c.cf_hz[j])
+    Waveform.tone(f, level, 1.5, FS, ramp_s=0.01).write(tmp_path / "sine.wav", full_scale_db=100.0)
+    ds = run(c, Waveform.read(tmp_path / "sine.wav").at_full_scale(100.0))
+    exact = single_tone_response(c, freq_hz=f, level_db=level).amplitude.values
+    settled = ds.envelope.isel(time=slice(-1600, -800)).mean("time").values
+    np.testing.assert_allclose(settled, exact, rtol=1e-4)
+    assert ds.response.dims == ("time", "oscillator") and ds.sizes["time"] == 24000
+    np.testing.assert_allclose(ds.time_s.values[[0, -1]], [0.0, 23999 / FS])
+
+
+def test_any_chunking_equals_the_one_shot_run():
+    c = Cochlea.greenwood(8, 200.0, 5000.0, chains=2)
+    w = Waveform.tone(1000.0, 60.0, 0.05, FS) + Waveform.noise(40.0, 0.05, FS, seed=1)
+    peak_db = float(20 * np.log10(np.max(np.abs(w.samples)) / 1e-4)) + 6.0
+    one = run(c, w)
+    stream = Stream(c, FS, peak_db=peak_db)
+    sizes = np.random.default_rng(0).integers(1, 200, 400)
+    parts, start = [], 0
+    for n in [1, 1, 2, *sizes]:
+        if start >= w.n_samples:
+            break
+        parts.append(stream.process(w.samples[start : start + n]))
+        start += n
+    parts.append(stream.finish())
+    z = np.concatenate([p.response.values for p in parts])
+    np.testing.assert_allclose(z, one.response.values, rtol=1e-12, atol=1e-12 * np.abs(one.response.values).max())
+    t = np.concatenate([p.time_s.values for p in parts])
+    np.testing.assert_array_equal(t, one.time_s.values)
+
+
+def test_two_tones_from_a_waveform_match_the_steady_state():
+    """Probe at a CF and suppressor at r = 0.5: demodulated over whole beat periods at the end of the sound, the
+    probe and suppressor components equal harmonic balance's (1e-4 relative)."""
+    c = Cochlea.from_hz([4000.0, 2000.0, 1000.0, 500.0, 250.0, 125.0])
+    fp, fs_ = 1000.0, 500.0  # the beat period is 32 samples: demodulation over whole periods is exact
+    w = Waveform.tones([fp, fs_], [50.0, 60.0], 1.0, FS, ramp_s=0.01)
+    ds = run(c, w)
+    beat = FS / (fp - fs_)  # samples per beat period
+    n = int(beat * np.floor(4000 / beat))
+    seg = ds.response.isel(time=slice(-n - 800, -800))
+    t = seg.time_s.values
+    ref = steady_state(c, TwoTone.from_hz(50.0, 60.0, 0.5, probe_oscillator=3), method="hb")
+    for f_, var in ((fp, "probe"), (fs_, "suppressor")):
+        amp = np.abs(np.mean(seg.values * np.exp(-2j * np.pi * f_ * t)[:, None], axis=0))
+        np.testing.assert_allclose(amp, np.abs(ref[var].values), rtol=1e-4)
+
+
+def test_a_click_gives_the_linear_impulse_response():
+    """At low level each oscillator is a linear filter: the spectrum of its click response is the chain's exact
+    small-signal transfer times the spectrum of the (analytic) click, over the band the click excites."""
+    c = Cochlea.greenwood(6, 400.0, 4000.0, chains=2)
+    w = Waveform.click(0.0, 0.5, FS, delay_s=0.01)
+    ds = run(c, w)
+    Z = np.fft.fft(ds.response.values, axis=0)
+    f = np.fft.fftfreq(ds.sizes["time"], 1.0 / FS)
+    X = 2.0 * np.fft.fft(w.samples)  # the analytic signal's spectrum: twice the positive frequencies
+    band = (f > 300.0) & (f < 6000.0)
+    T = c.small_signal_gain(f[band]).transfer.values
+    pred = T * X[band, None]
+    assert np.max(np.abs(Z[band] - pred)) < 1e-3 * np.max(np.abs(pred))
+
+
+def test_bad_input_to_the_engine():
+    c = Cochlea.paper()
+    with pytest.raises(InputError, match="sample_rate_hz"):
+        Stream(c, 0.0)
+    with pytest.raises(InputError, match="output_rate_hz"):
+        Stream(c, FS, output_rate_hz=3000.0)
+    with pytest.raises(InputError, match="non-finite"):
+        Stream(c, FS).process([0.0, np.nan])
+    with pytest.raises(InputError, match="peak level"):
+        Stream(c, FS, peak_db=40.0).process(np.full(10000, 10.0))
+    with pytest.raises(InputError, match="Waveform"):
+        run(c, np.zeros(10))
+
+
+def test_decimated_envelope_is_the_block_rms():
+    c = Cochlea.greenwood(4, 500.0, 4000.0)
+    w = Waveform.noise(50.0, 0.05, FS, seed=2)
+    full = run(c, w)
+    dec = run(c, w, output_rate_hz=1000.0)
+    blocks = np.sqrt((np.abs(full.response.values[:800]) ** 2).reshape(50, 16, 4).mean(axis=1))
+    np.testing.assert_allclose(dec.envelope.values, blocks, rtol=1e-12)
+    assert "response" not in dec and dec.sizes["time"] == 50
