@@ -345,3 +345,6 @@ def main(argv: list[str] | None = None) -> None:
 
 if __name__ == "__main__":  # pragma: no cover
     main()
+
+
+from . import cli_listen  # noqa: E402, F401  (registers the listen command)

@@ -116,6 +116,8 @@ class Waveform:
         :meth:`at_level` or :meth:`at_full_scale`). Multichannel files need ``channel``: an index or ``"mean"``."""
         import soundfile as sf
 
+        if not os.path.isfile(path):
+            raise InputError(f"{os.fspath(path)!r}: no such file")
         try:
             data, fs = sf.read(os.fspath(path), dtype="float64", always_2d=True)
         except FileNotFoundError:

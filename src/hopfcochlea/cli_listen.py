@@ -1,0 +1,136 @@
+"""``hopfcochlea listen``: a sound file through the cochlea, as a Dataset, a cochleagram and a summary."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from .cli import JSON_OPT, _json, app
+from .errors import InputError
+
+#: Seconds of sound per chunk (the progress bar advances by chunks; memory does not grow with the length).
+CHUNK_S = 1.0
+
+
+class CfMap(StrEnum):
+    greenwood = "greenwood"
+    geometric = "geometric"
+    paper = "paper"
+
+
+def _channel(text: str | None):
+    if text is None or text == "mean":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise InputError(f"--channel: an index or 'mean', got {text!r}") from None
+
+
+def _cochlea(cf_map: CfMap, n: int, low_hz: float, high_hz: float, chains: int, mu: float):
+    import numpy as np
+
+    from .model import Cochlea
+
+    if cf_map is CfMap.paper:
+        return Cochlea.paper()
+    if cf_map is CfMap.greenwood:
+        try:
+            return Cochlea.greenwood(n, low_hz, high_hz, mu=mu, chains=chains)
+        except InputError as exc:  # name the options, not the Python arguments
+            head, _, rest = str(exc).partition(":")
+            names = {"n": "--n", "chains": "--chains", "low_hz, high_hz": "--low-hz, --high-hz", "mu": "--mu"}
+            raise InputError(f"{names.get(head, head)}:{rest}") from None
+    if not (np.isfinite(low_hz) and np.isfinite(high_hz) and 0 < low_hz < high_hz):
+        raise InputError(f"--low-hz, --high-hz: need 0 < low < high, got {low_hz!r}, {high_hz!r}")
+    if int(n) < 1:
+        raise InputError(f"--n: need an integer >= 1, got {n!r}")
+    cf = np.geomspace(high_hz, low_hz, int(n))
+    feeds = np.maximum(np.arange(int(n)) - int(chains), -1)
+    return Cochlea(cf_rad_s=2 * np.pi * cf, mu=mu, feeds=feeds)
+
+
+@app.command()
+def listen(
+    path: Annotated[Path, typer.Argument(help="a WAV, FLAC or OGG file")],
+    level_db: Annotated[float | None, typer.Option("--level-db", help="scale to this RMS level, dB SPL")] = None,
+    full_scale_db: Annotated[float | None, typer.Option("--full-scale-db", help="level of a digital full-scale "
+                                                       "sine, dB SPL [default: 100]")] = None,
+    channel: Annotated[str | None, typer.Option("--channel", help="channel index or 'mean' (multichannel)")] = None,
+    n: Annotated[int, typer.Option("--n", help="number of oscillators")] = 100,
+    cf_map: Annotated[CfMap, typer.Option("--cf-map", case_sensitive=False, help="CF map")] = CfMap.greenwood,
+    low_hz: Annotated[float, typer.Option("--low-hz", help="lowest CF, Hz")] = 20.0,
+    high_hz: Annotated[float, typer.Option("--high-hz", help="highest CF, Hz")] = 20000.0,
+    chains: Annotated[int, typer.Option("--chains", help="interleaved chains (oscillator j fed by j - K)")] = 10,
+    mu: Annotated[float, typer.Option("--mu", help="bifurcation parameter (> 0: self-oscillating, allowed)")] = -0.05,
+    output_rate_hz: Annotated[float | None, typer.Option("--output-rate-hz", help="envelope as block RMS at this "
+                                                         "rate (must divide the sample rate)")] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="netCDF file of the result")] = None,
+    plot: Annotated[Path | None, typer.Option("--plot", help="PNG cochleagram")] = None,
+    as_json: JSON_OPT = False,
+) -> None:
+    """Put a sound through the cochlea: the response of every oscillator over time (paper Eq. 1 driven by the
+    sound's analytic signal), a cochleagram and a summary."""
+    import numpy as np
+
+    from .cli import _check_writable
+    from .listen import Stream
+    from .waveform import Waveform
+
+    if level_db is not None and full_scale_db is not None:
+        raise InputError("--level-db and --full-scale-db: give one of them")
+    for target in (out, plot):
+        if target is not None:
+            _check_writable(target.parent if str(target.parent) else Path("."))
+    cochlea = _cochlea(cf_map, n, low_hz, high_hz, chains, mu)
+    wave = Waveform.read(path, channel=_channel(channel))
+    wave = wave.at_level(level_db) if level_db is not None else wave.at_full_scale(
+        100.0 if full_scale_db is None else full_scale_db)
+    peak = max(float(np.max(np.abs(wave.samples))), 1e-12)
+    stream = Stream(cochlea, wave.sample_rate_hz, peak_db=float(20 * np.log10(peak / 1e-4)) + 6.0,
+                    output_rate_hz=output_rate_hz)
+    step = max(1, int(CHUNK_S * wave.sample_rate_hz))
+    parts = []
+    from rich.progress import Progress
+
+    with Progress(transient=True, disable=wave.duration_s < 3.0) as bar:
+        task = bar.add_task(f"listening to {path.name}", total=wave.n_samples)
+        for start in range(0, wave.n_samples, step):
+            parts.append(stream.process(wave.samples[start : start + step]))
+            bar.update(task, advance=min(step, wave.n_samples - start))
+        parts.append(stream.finish())
+    import xarray as xr
+
+    ds = xr.concat(parts, "time", data_vars="minimal", coords="minimal", compat="override", combine_attrs="override")
+    ds.attrs.update(source=str(path), duration_s=wave.duration_s)
+    written = []
+    if out is not None:
+        from .io import to_netcdf
+
+        written.append(to_netcdf(ds, out))
+    if plot is not None:
+        from . import cochleagram
+        from .experiments.render import render_png
+
+        written.append(render_png(cochleagram.plot, (ds, wave, f"{path.name}: {cochlea.n} oscillators"), plot))
+    peak_env = ds.envelope.max("time")
+    record = {"file": str(path), "duration_s": wave.duration_s, "sample_rate_hz": wave.sample_rate_hz,
+              "n": cochlea.n, "cf_hz_range": [float(cochlea.cf_hz.min()), float(cochlea.cf_hz.max())],
+              "steps_per_sample": stream.steps_per_sample, "peak_envelope": peak_env.values.tolist(),
+              "peak_envelope_db": (20 * np.log10(np.maximum(peak_env.values, 1e-300) / 1e-4)).tolist(),
+              "units": {"peak_envelope": "input amplitude units (0 dB SPL = 1e-4)",
+                        "peak_envelope_db": "dB re 1e-4", "duration_s": "s", "sample_rate_hz": "Hz",
+                        "cf_hz_range": "Hz"},
+              "written": [str(p) for p in written]}
+    if as_json:
+        typer.echo(_json(record))
+    else:
+        typer.echo(f"{path.name}: {wave.duration_s:.3g} s at {wave.sample_rate_hz:g} Hz through {cochlea.n} "
+                   f"oscillators ({record['cf_hz_range'][0]:.4g}-{record['cf_hz_range'][1]:.4g} Hz), "
+                   f"{stream.steps_per_sample} steps per sample; peak envelope "
+                   f"{max(record['peak_envelope_db']):.1f} dB re 1e-4")
+        for p in written:
+            typer.echo(f"wrote {p}")

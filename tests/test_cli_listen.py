@@ -1,0 +1,86 @@
+"""``hopfcochlea listen``: a sound file in, a Dataset, a cochleagram and a summary out; every bad input one line,
+exit code 2 and no file written."""
+
+import json
+
+import numpy as np
+import pytest
+import soundfile as sf
+
+from hopfcochlea import Waveform, single_tone_response
+from hopfcochlea.io import open_dataset
+
+from .test_cli_io import run
+
+FS = 16000
+
+
+@pytest.fixture()
+def sine_wav(tmp_path):
+    path = tmp_path / "sine.wav"
+    Waveform.tone(1000.0, 60.0, 0.6, FS, ramp_s=0.01).write(path, full_scale_db=100.0)
+    return path
+
+
+def test_listen_writes_the_dataset_the_cochleagram_and_a_summary(tmp_path, sine_wav, capsys):
+    out, png = tmp_path / "r.nc", tmp_path / "r.png"
+    code, stdout, err = run(["listen", str(sine_wav), "--n", "12", "--low-hz", "300", "--high-hz", "6000",
+                             "--chains", "3", "--out", str(out), "--plot", str(png), "--json"], capsys)
+    assert code == 0, err
+    rec = json.loads(stdout)
+    assert rec["n"] == 12 and rec["duration_s"] == pytest.approx(0.6) and rec["sample_rate_hz"] == FS
+    ds = open_dataset(out)
+    assert ds.response.dims == ("time", "oscillator") and np.iscomplexobj(ds.response.values)
+    assert png.stat().st_size > 10_000
+    # the file's sine at 60 dB SPL (full scale 100 dB SPL) is the paper's tone: the exact cascade
+    from hopfcochlea import Cochlea
+
+    c = Cochlea.greenwood(12, 300.0, 6000.0, chains=3)
+    exact = single_tone_response(c, freq_hz=1000.0, level_db=60.0).amplitude.values
+    settled = ds.envelope.isel(time=slice(-1600, -800)).mean("time").values
+    np.testing.assert_allclose(settled, exact, rtol=1e-4)
+
+
+def _bad(tmp_path, kind):
+    p = tmp_path / "in.wav"
+    if kind == "missing":
+        return tmp_path / "nope.wav"
+    if kind == "empty":
+        p.write_bytes(b"")
+    elif kind == "corrupt":
+        Waveform.tone(1000.0, 60.0, 0.1, FS).write(p)
+        p.write_bytes(p.read_bytes()[:30])
+    elif kind == "not audio":
+        p.write_text("hello, this is text")
+    elif kind == "nan":
+        sf.write(p, np.array([0.0, np.nan, 0.1]), FS, subtype="FLOAT")
+    elif kind in ("zeros",):
+        sf.write(p, np.zeros(1000), FS, subtype="FLOAT")
+    elif kind == "stereo":
+        sf.write(p, np.zeros((1000, 2)) + 0.1, FS, subtype="FLOAT")
+    elif kind == "no samples":
+        sf.write(p, np.zeros(0), FS, subtype="FLOAT")
+    else:
+        Waveform.tone(1000.0, 60.0, 0.1, FS).write(p, full_scale_db=100.0)
+    return p
+
+
+@pytest.mark.parametrize(("kind", "extra", "says"), [
+    ("missing", [], "no such file"), ("empty", [], "not a readable audio file"),
+    ("corrupt", [], "in.wav"), ("not audio", [], "not a readable audio file"),
+    ("nan", [], "non-finite"), ("zeros", ["--level-db", "60"], "all zeros"), ("no samples", [], "no samples"),
+    ("stereo", [], "2 channels"), ("stereo", ["--channel", "5"], "channel"), ("good", ["--level-db", "nan"], "finite"),
+    ("good", ["--n", "0"], "--n"), ("good", ["--cf-map", "bark"], "cf-map"),
+    ("good", ["--low-hz", "5000", "--high-hz", "100"], "low"),
+    ("good", ["--level-db", "60", "--full-scale-db", "100"], "one of them"),
+    ("good", ["--output-rate-hz", "3000"], "output_rate_hz"),
+])
+def test_bad_input_is_one_line_exit_2_and_no_file(tmp_path, capsys, kind, extra, says):
+    out, png = tmp_path / "o.nc", tmp_path / "o.png"
+    code, _, err = run(["listen", str(_bad(tmp_path, kind)), "--n", "8", "--low-hz", "300", "--high-hz", "5000",
+                        "--chains", "2", *extra, "--out", str(out), "--plot", str(png)], capsys)
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("hopfcochlea: error:"), err
+    assert says in lines[0], lines[0]
+    assert not out.exists() and not png.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
