@@ -33,7 +33,7 @@ def _channel(text: str | None):
 def _cochlea(cf_map: CfMap, n: int, low_hz: float, high_hz: float, chains: int, mu: float):
     import numpy as np
 
-    from .model import Cochlea
+    from .model import Cochlea, interleaved
 
     if cf_map is CfMap.paper:
         return Cochlea.paper()
@@ -48,9 +48,10 @@ def _cochlea(cf_map: CfMap, n: int, low_hz: float, high_hz: float, chains: int, 
         raise InputError(f"--low-hz, --high-hz: need 0 < low < high, got {low_hz!r}, {high_hz!r}")
     if int(n) < 1:
         raise InputError(f"--n: need an integer >= 1, got {n!r}")
+    if not 1 <= int(chains) <= int(n):
+        raise InputError(f"--chains: need an integer in 1..--n ({n}), got {chains!r}")
     cf = np.geomspace(high_hz, low_hz, int(n))
-    feeds = np.maximum(np.arange(int(n)) - int(chains), -1)
-    return Cochlea(cf_rad_s=2 * np.pi * cf, mu=mu, feeds=feeds)
+    return Cochlea(cf_rad_s=2 * np.pi * cf, mu=mu, feeds=interleaved(int(n), int(chains)))
 
 
 @app.command()

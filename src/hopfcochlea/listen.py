@@ -14,10 +14,14 @@ c_h``, Lambda the fastest non-exact rate: the largest detuning of an input frequ
 plus the nonlinear rate ``w_j (|mu_j| + 3 X_j)`` (X_j from ``|u_j|^3 <= |F_j|`` at the declared peak level).
 ``Stream.process`` carries every state (filter histories, interpolator, integrator, decimation), so any chunking
 equals the one-shot run to round-off, and memory does not grow with the length of the sound.
+
+Unlike ``steady_state``, mu > 0 is allowed: the time course is well defined, and self-oscillation is a real
+phenomenon (spontaneous otoacoustic emissions). CFs above the input's Nyquist frequency are allowed and reported.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -109,6 +113,11 @@ class Stream:
             decim = int(round(ratio))
             if not (np.isfinite(ratio) and decim >= 1 and abs(ratio - decim) < 1e-9 * ratio):
                 raise InputError(f"output_rate_hz: must divide the sample rate {fs:g} Hz, got {self.output_rate_hz!r}")
+        above = self.cochlea.cf_hz > fs / 2
+        if above.any():  # allowed: they respond (below their CF) to what the sound holds
+            warnings.warn(f"Stream: {int(above.sum())} oscillator(s) have CFs above the input's Nyquist frequency "
+                          f"{fs / 2:g} Hz (the highest {self.cochlea.cf_hz.max():.5g} Hz): they respond only to the "
+                          "sound's content below it", UserWarning, stacklevel=2)
         peak = float(db_spl_to_amplitude(self.peak_db))
         m = substeps(self.cochlea, fs, peak, self.rtol)
         taps = hilbert_taps(fs, low) if self.input == "analytic" else np.zeros(1)

@@ -24,6 +24,11 @@ from .units import HZ, RAD_S
 GREENWOOD = {"human": (165.4, 2.1, 0.88)}
 
 
+def interleaved(n: int, chains: int) -> np.ndarray:
+    """``feeds`` of ``chains`` interleaved chains of the paper's kind: oscillator j driven by j - chains."""
+    return np.maximum(np.arange(n) - chains, -1)
+
+
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
@@ -138,8 +143,7 @@ class Cochlea:
             raise InputError("constants: need A > 0, a > 0 and low_hz / A + k > 0")
         x = np.linspace(np.log10(high_hz / A + k) / a, np.log10(low_hz / A + k) / a, int(n))
         cf_hz = A * (10.0 ** (a * x) - k)
-        feeds = np.arange(int(n)) - int(chains)
-        return cls(cf_rad_s=2.0 * np.pi * cf_hz, mu=mu, coupling=coupling, feeds=np.maximum(feeds, -1))
+        return cls(cf_rad_s=2.0 * np.pi * cf_hz, mu=mu, coupling=coupling, feeds=interleaved(int(n), int(chains)))
 
     @classmethod
     def from_hz(cls, cf_hz: ArrayLike, mu: ArrayLike = -0.05, coupling: float = 1.0) -> Cochlea:

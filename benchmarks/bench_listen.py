@@ -1,0 +1,72 @@
+"""Speed and memory of ``hopfcochlea.run`` / ``Stream`` on sounds (run by hand).
+
+    python benchmarks/bench_listen.py [--seconds 0.25]
+
+Real-time factor (seconds of audio per second of compute, one process) on 44.1 kHz white noise at 70 dB SPL for
+the paper chain (N = 10) and Greenwood cochleae of N = 100, 300, 1000 channels as N/10 interleaved chains, the
+scaling exponent in N, the saturated single 100-section chain as a stress figure, and the peak memory of a 10x
+longer input with decimated output (fresh processes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+import warnings
+
+import numpy as np
+
+import hopfcochlea as hc
+from hopfcochlea.listen import Stream
+
+FS = 44100.0
+
+
+def rtf(cochlea: hc.Cochlea, seconds: float) -> tuple[float, int]:
+    w = hc.Waveform.noise(70.0, seconds, FS, seed=0)
+    peak = float(20 * np.log10(np.abs(w.samples).max() / 1e-4)) + 6.0
+    s = Stream(cochlea, FS, peak_db=peak, output_rate_hz=1050.0)
+    s.process(w.samples[:441])  # compile outside the timing
+    t = time.perf_counter()
+    s.process(w.samples)
+    return seconds / (time.perf_counter() - t), s.steps_per_sample
+
+
+MEMORY = ("import resource, numpy as np, hopfcochlea as hc; from hopfcochlea.listen import Stream;"
+          "c = hc.Cochlea.paper(); s = Stream(c, 44100.0, peak_db=96.0, output_rate_hz=100.0);"
+          "x = hc.Waveform.noise(70.0, 1.0, 44100.0, seed=0).samples;"
+          "[s.process(x) for _ in range({reps})]; s.finish();"
+          "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=0.25, help="seconds of audio per measurement")
+    opts = ap.parse_args()
+    rows, ns, times = [], [], []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for n in (10, 100, 300, 1000):
+            c = hc.Cochlea.paper() if n == 10 else hc.Cochlea.greenwood(n, chains=n // 10)
+            r, m = rtf(c, opts.seconds)
+            rows.append((f"N = {n}" + (" (paper chain)" if n == 10 else f" ({n // 10} interleaved chains)"), r, m))
+            ns.append(n)
+            times.append(1.0 / r)
+        r, m = rtf(hc.Cochlea.greenwood(100), opts.seconds)
+        rows.append(("N = 100 as one chain (saturated, ~370 dB of small-signal gain)", r, m))
+    expo = np.polyfit(np.log(ns[1:]), np.log(times[1:]), 1)[0]
+    print(f"44.1 kHz white noise at 70 dB SPL, {opts.seconds:g} s per measurement\n")
+    print("| cochlea | real-time factor | steps per sample |\n|---|---|---|")
+    for name, r, m in rows:
+        print(f"| {name} | {r:.3g}x | {m} |")
+    print(f"\ncompute time ~ N^{expo:.2f} (N = 100-1000)")
+    rss = [int(subprocess.run([sys.executable, "-c", MEMORY.format(reps=k)], capture_output=True, text=True,
+                              check=True).stdout) for k in (1, 10)]
+    print(f"peak RSS, 1 s vs 10 s of input (paper chain, decimated output): {rss[0] / 1024:.0f} MB vs "
+          f"{rss[1] / 1024:.0f} MB ({rss[1] / rss[0]:.2f}x)")
+
+
+if __name__ == "__main__":
+    main()
