@@ -29,9 +29,10 @@ def test_a_sine_from_a_wav_file_settles_at_the_exact_cascade(tmp_path, model, le
 def test_any_chunking_equals_the_one_shot_run():
     c = Cochlea.greenwood(8, 200.0, 5000.0, chains=2)
     w = Waveform.tone(1000.0, 60.0, 0.05, FS) + Waveform.noise(40.0, 0.05, FS, seed=1)
-    peak_db = float(20 * np.log10(np.max(np.abs(w.samples)) / 1e-4)) + 6.0
+    from hopfcochlea.listen import peak_db
+
     one = run(c, w)
-    stream = Stream(c, FS, peak_db=peak_db)
+    stream = Stream(c, FS, peak_db=peak_db(w))  # what run() declares
     sizes = np.random.default_rng(0).integers(1, 200, 400)
     parts, start = [], 0
     for n in [1, 1, 2, *sizes]:
@@ -100,3 +101,47 @@ def test_decimated_envelope_is_the_block_rms():
     blocks = np.sqrt((np.abs(full.response.values[:800]) ** 2).reshape(50, 16, 4).mean(axis=1))
     np.testing.assert_allclose(dec.envelope.values, blocks, rtol=1e-12)
     assert "response" not in dec and dec.sizes["time"] == 50
+
+
+def test_tones_near_nyquist_and_clipped_sounds():
+    """0.45 fs at 44.1 kHz is still the paper's tone (the interpolator holds to 1.3e-7 up to 0.465 fs), and a
+    square wave (its analytic envelope well above its sample peak) is accepted: the peak comes from the envelope."""
+    c = Cochlea.from_hz([20000.0, 19000.0])
+    w = Waveform.tone(19845.0, 60.0, 0.1, 44100.0, ramp_s=0.005)
+    settled = run(c, w).envelope.isel(time=slice(-1500, -500)).mean("time").values
+    exact = single_tone_response(c, freq_hz=19845.0, level_db=60.0).amplitude.values
+    np.testing.assert_allclose(settled, exact, rtol=1e-4)
+    square = Waveform(np.sign(np.sin(2 * np.pi * 50.0 * np.arange(8000) / FS)) * 0.1 + 1e-9, FS)
+    assert run(Cochlea.greenwood(4, 200.0, 2000.0), square).sizes["time"] == 8000
+
+
+def test_a_real_input_is_half_the_drive_plus_a_mirror():
+    """``input="real"`` feeds p itself: at low level the response is the linear chain's to (a/2) e^{iwt} plus
+    (a/2) e^{-iwt} (transfer at +w and at -w)."""
+    from hopfcochlea.linear import transfer
+
+    c = Cochlea.greenwood(4, 300.0, 3000.0)
+    f, a = 1000.0, 1e-4 * 10 ** (-20 / 20)
+    w = Waveform.tone(f, -20.0, 0.5, FS, ramp_s=0.01)
+    ds = run(c, w, input="real")
+    t = ds.time_s.values[-1200:-400]
+    wr = 2 * np.pi * f
+    T = transfer(c.cf_rad_s, c.mu, c.coupling, c.feeds, [wr, -wr])
+    pred = 0.5 * a * (T[0][None, :] * np.exp(1j * wr * t)[:, None] + T[1][None, :] * np.exp(-1j * wr * t)[:, None])
+    got = ds.response.values[-1200:-400]
+    assert np.max(np.abs(got - pred)) < 1e-4 * np.max(np.abs(pred))
+
+
+def test_edge_cases_of_the_stream(tmp_path):
+    c = Cochlea.greenwood(4, 300.0, 3000.0)
+    s = Stream(c, FS)
+    assert s.process([]).sizes["time"] == 0
+    with pytest.raises(InputError, match="output_rate_hz"):
+        Stream(c, FS, output_rate_hz=0.0)
+    with pytest.raises(InputError, match="output_rate_hz"):
+        Stream(c, FS, output_rate_hz=float("nan"))
+    Waveform.tone(1000.0, 60.0, 0.2, FS).write(tmp_path / "t.wav")
+    data = (tmp_path / "t.wav").read_bytes()
+    (tmp_path / "cut.wav").write_bytes(data[: len(data) // 2])  # cut mid-data: the header says more
+    with pytest.raises(InputError, match="truncated"):
+        Waveform.read(tmp_path / "cut.wav")

@@ -11,6 +11,7 @@ import json
 import os
 import sys
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Annotated
 
@@ -312,6 +313,8 @@ def _one_line(exc: BaseException) -> str:
 def main(argv: list[str] | None = None) -> None:
     """Entry point: run the app, turn every expected failure into one stderr line and an exit code."""
     code = 0
+    # a warning is one line too (no source line of the package under it)
+    warnings.formatwarning = lambda message, category, *args, **kwargs: f"hopfcochlea: warning: {message}\n"
     try:
         app(args=argv, prog_name="hopfcochlea", standalone_mode=False)
     except typer.Exit as exc:

@@ -78,7 +78,7 @@ def listen(
     import numpy as np
 
     from .cli import _check_writable
-    from .listen import Stream
+    from .listen import Stream, peak_db
     from .waveform import Waveform
 
     if level_db is not None and full_scale_db is not None:
@@ -86,13 +86,15 @@ def listen(
     for target in (out, plot):
         if target is not None:
             _check_writable(target.parent if str(target.parent) else Path("."))
-    cochlea = _cochlea(cf_map, n, low_hz, high_hz, chains, mu)
     wave = Waveform.read(path, channel=_channel(channel))
-    wave = wave.at_level(level_db) if level_db is not None else wave.at_full_scale(
-        100.0 if full_scale_db is None else full_scale_db)
-    peak = max(float(np.max(np.abs(wave.samples))), 1e-12)
-    stream = Stream(cochlea, wave.sample_rate_hz, peak_db=float(20 * np.log10(peak / 1e-4)) + 6.0,
-                    output_rate_hz=output_rate_hz)
+    try:
+        wave = wave.at_level(level_db) if level_db is not None else wave.at_full_scale(
+            100.0 if full_scale_db is None else full_scale_db)
+    except InputError as exc:
+        option = "--level-db" if level_db is not None else "--full-scale-db"
+        raise InputError(str(exc).replace("db_spl", option)) from None
+    cochlea = _cochlea(cf_map, n, low_hz, high_hz, chains, mu)
+    stream = Stream(cochlea, wave.sample_rate_hz, peak_db=peak_db(wave), output_rate_hz=output_rate_hz)
     step = max(1, int(CHUNK_S * wave.sample_rate_hz))
     parts = []
     from rich.progress import Progress
@@ -117,6 +119,9 @@ def listen(
         from .experiments.render import render_png
 
         written.append(render_png(cochleagram.plot, (ds, wave, f"{path.name}: {cochlea.n} oscillators"), plot))
+    if ds.sizes["time"] == 0:
+        raise InputError(f"{path.name}: {wave.n_samples} samples give no output at --output-rate-hz "
+                         f"{output_rate_hz:g} (fewer than one block)")
     peak_env = ds.envelope.max("time")
     record = {"file": str(path), "duration_s": wave.duration_s, "sample_rate_hz": wave.sample_rate_hz,
               "n": cochlea.n, "cf_hz_range": [float(cochlea.cf_hz.min()), float(cochlea.cf_hz.max())],

@@ -34,10 +34,15 @@ def peak_gain(cf_rad_s: np.ndarray, mu: np.ndarray, coupling: float, feeds: np.n
     every CF and a grid of 24 points per octave spanning them."""
     lo, hi = float(cf_rad_s.min()), float(cf_rad_s.max())
     grid = np.concatenate([cf_rad_s, np.geomspace(lo / 2, hi * 2, max(2, int(24 * np.log2(4 * hi / lo))))])
-    with np.errstate(divide="ignore", over="ignore"):
-        g = 20.0 * np.log10(np.abs(transfer(cf_rad_s, mu, coupling, feeds, grid)))
-    f, j = np.unravel_index(np.nanargmax(g), g.shape)
-    return float(g[f, j]), int(j) + 1, float(grid[f])
+    best = (-np.inf, 1, float(grid[0]))
+    step = max(1, 2**20 // cf_rad_s.size)  # frequencies at a time: memory linear in N
+    for s in range(0, grid.size, step):
+        with np.errstate(divide="ignore", over="ignore"):
+            g = 20.0 * np.log10(np.abs(transfer(cf_rad_s, mu, coupling, feeds, grid[s : s + step])))
+        f, j = np.unravel_index(np.nanargmax(g), g.shape)
+        if g[f, j] > best[0]:
+            best = (float(g[f, j]), int(j) + 1, float(grid[s + f]))
+    return best
 
 
 def small_signal_gain(cochlea, freq_hz: ArrayLike):

@@ -5,8 +5,8 @@ signal ``p + i H[p]`` (``input="analytic"``, the default): a sine ``a cos(w t)``
 ``a e^{i w t}``. ``H`` is a causal linear-phase FIR Hilbert transformer (Kaiser-windowed ideal response, stop
 ripple ~1e-6) whose passband starts at ``low_hz``; its delay of D samples is compensated in the time axis.
 ``input="real"`` feeds ``p`` itself: half the drive at +w plus a mirror drive at -w that intermodulates with it.
-Between samples the input is interpolated band-limited (Kaiser-windowed sinc, 2Q taps) at the half steps of the
-integrator; this adds a delay of Q samples, also compensated.
+Between samples the input is interpolated band-limited (Kaiser-windowed sinc, 2Q = 128 taps; error <= 1.3e-7 up
+to 0.465 fs) at the half steps of the integrator; this adds a delay of Q samples, also compensated.
 
 Integration. Lawson RK4 in the lab frame (``solvers.chain.integrate_sampled``): ``w_j (mu_j + i)`` is exact, so
 the step is set by the model and the input, not by the sample rate: ``m`` steps per sample with ``h Lambda <=
@@ -36,7 +36,7 @@ from .units import AMPLITUDE_UNITS, HZ, RAD_S, db_spl_to_amplitude
 from .waveform import Waveform
 
 #: Taps on each side of the band-limited interpolator, and its Kaiser beta.
-INTERP_HALF, INTERP_BETA = 16, 10.0
+INTERP_HALF, INTERP_BETA = 64, 14.0  # error <= 1.3e-7 up to 0.465 fs (measured)
 #: Kaiser beta of the Hilbert transformer (~120 dB stop band, ripple ~1e-6).
 HILBERT_BETA = 12.3
 
@@ -59,17 +59,21 @@ def interpolator(m: int) -> np.ndarray:
     return np.sinc(x) * np.i0(INTERP_BETA * np.sqrt(r)) / np.i0(INTERP_BETA)
 
 
-def substeps(cochlea: Cochlea, sample_rate_hz: float, peak_amplitude: float, rtol: float) -> int:
+def substeps(cochlea: Cochlea, sample_rate_hz: float, peak_amplitude: float, rtol: float,
+             real_input: bool = False) -> int:
     """Steps per sample: ``h Lambda <= c_h(rtol)`` with Lambda from the nonlinear rates at the peak input
-    (``|u|^3 <= |F|`` along the chain) and the input's bandwidth."""
+    (``|u|^3 <= |F|`` along the chain; ``|u|^2 ~ mu`` for a self-oscillating mu > 0) and the input's band
+    ((0, pi fs), or (-pi fs, pi fs) for a real input)."""
     x = np.empty(cochlea.n)
     for j, src in enumerate(cochlea.feeds):
         drive = peak_amplitude if src < 0 else abs(cochlea.coupling) * np.sqrt(x[src])
-        x[j] = drive ** (2.0 / 3.0)
+        x[j] = max(drive ** (2.0 / 3.0), float(cochlea.mu[j]))
     w = cochlea.cf_rad_s
-    # the fastest non-exact rate: the largest detuning of an input frequency in (0, pi fs) from a CF (the
-    # Lawson integrand rotates at it) plus the nonlinear rate, as in the two-tone engine
-    rate = float(np.max(np.maximum(w, np.pi * sample_rate_hz - w) + w * (np.abs(cochlea.mu) + 3.0 * x)))
+    # the fastest non-exact rate: the largest detuning of an input frequency from a CF (the Lawson integrand
+    # rotates at it) plus the nonlinear rate, as in the two-tone engine
+    band = np.pi * sample_rate_hz
+    detune = w + band if real_input else np.maximum(w, band - w)
+    rate = float(np.max(detune + w * (np.abs(cochlea.mu) + 3.0 * x)))
     return max(1, int(np.ceil(rate / (sample_rate_hz * step_size_constant(rtol)))))
 
 
@@ -109,6 +113,8 @@ class Stream:
         self.low_hz = low
         decim = 1
         if self.output_rate_hz is not None:
+            if not (np.isfinite(self.output_rate_hz) and self.output_rate_hz > 0):
+                raise InputError(f"output_rate_hz: must be finite and positive, got {self.output_rate_hz!r}")
             ratio = fs / float(self.output_rate_hz)
             decim = int(round(ratio))
             if not (np.isfinite(ratio) and decim >= 1 and abs(ratio - decim) < 1e-9 * ratio):
@@ -119,7 +125,7 @@ class Stream:
                           f"{fs / 2:g} Hz (the highest {self.cochlea.cf_hz.max():.5g} Hz): they respond only to the "
                           "sound's content below it", UserWarning, stacklevel=2)
         peak = float(db_spl_to_amplitude(self.peak_db))
-        m = substeps(self.cochlea, fs, peak, self.rtol)
+        m = substeps(self.cochlea, fs, peak, self.rtol, real_input=self.input == "real")
         taps = hilbert_taps(fs, low) if self.input == "analytic" else np.zeros(1)
         D = (taps.size - 1) // 2
         self._state.update(
@@ -144,6 +150,8 @@ class Stream:
         x = np.asarray(chunk, dtype=float).ravel()
         if not np.all(np.isfinite(x)):
             raise InputError(f"chunk: {int((~np.isfinite(x)).sum())} non-finite sample(s)")
+        if x.size == 0:
+            return self._dataset(np.zeros((0, self.cochlea.n), complex), max(st["emitted"], 0))
         st["n_in"] += x.size
         return self._run(x)
 
@@ -167,11 +175,11 @@ class Stream:
             a = real + 1j * imag
         else:
             a = x.astype(complex)
-        st["x_hist"] = buf[buf.size - (L - 1):] if L > 1 else st["x_hist"]
-        abuf = np.concatenate([st["a_hist"], a])
-        if np.max(np.abs(a), initial=0.0) > 2.0 * st["peak"]:
+        if np.max(np.abs(a), initial=0.0) > 2.0 * st["peak"]:  # refused before any state moves
             raise InputError(f"the input exceeds the declared peak level (peak_db = {self.peak_db:g} dB SPL) by more "
                              "than 6 dB; give a larger peak_db")
+        st["x_hist"] = buf[buf.size - (L - 1):] if L > 1 else st["x_hist"]
+        abuf = np.concatenate([st["a_hist"], a])
         Q = INTERP_HALF
         rows = abuf.size - 2 * Q + 1  # positions p with a[p - Q + 1 .. p + Q] available
         out = np.zeros((max(rows, 0), c.n), complex)
@@ -224,15 +232,22 @@ class Stream:
         return ds
 
 
+def peak_db(waveform: Waveform) -> float:
+    """The level (dB SPL of a sine of that peak) of the largest analytic-signal magnitude of ``waveform`` (its
+    envelope, from the FFT-based analytic signal), +1 dB: what :class:`Stream` is told to resolve."""
+    peak = max(float(np.max(np.abs(signal.hilbert(waveform.samples)))), float(np.max(np.abs(waveform.samples))),
+               1e-12)
+    return float(20 * np.log10(peak / 1e-4)) + 1.0
+
+
 def run(cochlea: Cochlea, waveform: Waveform, output_rate_hz: float | None = None, *, input: str = "analytic",
         low_hz: float | None = None, rtol: float = 1e-4) -> xr.Dataset:
     """The response of every oscillator to ``waveform`` (one :class:`Stream`, the peak level taken from the
     sound): ``response`` (complex z_j(t)), ``envelope`` and ``envelope_db`` over ``time`` x ``oscillator``."""
     if not isinstance(waveform, Waveform):
         raise InputError(f"waveform: need a Waveform, got {type(waveform).__name__}")
-    peak = max(float(np.max(np.abs(waveform.samples))), 1e-12)
-    stream = Stream(cochlea, waveform.sample_rate_hz, peak_db=float(20 * np.log10(peak / 1e-4)) + 6.0, input=input,
-                    low_hz=low_hz, output_rate_hz=output_rate_hz, rtol=rtol)
+    stream = Stream(cochlea, waveform.sample_rate_hz, peak_db=peak_db(waveform), input=input, low_hz=low_hz,
+                    output_rate_hz=output_rate_hz, rtol=rtol)
     parts = [stream.process(waveform.samples), stream.finish()]
     return xr.concat(parts, "time", data_vars="minimal", coords="minimal", compat="override",
                      combine_attrs="override")

@@ -48,6 +48,29 @@ def _ramp(x: np.ndarray, ramp_s: float, sample_rate_hz: float) -> np.ndarray:
     return x
 
 
+def _check_wav_length(path: str) -> None:
+    """A WAV file whose data chunk is shorter than its header declares is truncated (libsndfile reads what is
+    there without complaint): refuse it rather than analyse part of a sound."""
+    if not path.lower().endswith((".wav", ".wave")):
+        return
+    with open(path, "rb") as f:
+        head = f.read(12)
+        if len(head) < 12 or head[:4] != b"RIFF" or head[8:12] != b"WAVE":
+            return
+        size = os.fstat(f.fileno()).st_size
+        while True:
+            chunk = f.read(8)
+            if len(chunk) < 8:
+                return
+            n = int.from_bytes(chunk[4:], "little")
+            if chunk[:4] == b"data":
+                if f.tell() + n > size:
+                    raise InputError(f"{path!r}: truncated (the header declares {n} data bytes, the file holds "
+                                     f"{size - f.tell()})")
+                return
+            f.seek(n + (n & 1), os.SEEK_CUR)
+
+
 @dataclass(frozen=True, eq=False)
 class Waveform:
     """A real sound ``p(t)`` sampled at ``sample_rate_hz``, in the model's amplitude units (see the module)."""
@@ -124,6 +147,7 @@ class Waveform:
             raise InputError(f"{os.fspath(path)!r}: no such file") from None
         except (sf.LibsndfileError, RuntimeError, OSError) as exc:
             raise InputError(f"{os.fspath(path)!r}: not a readable audio file ({str(exc).strip()})") from None
+        _check_wav_length(os.fspath(path))
         n_ch = data.shape[1]
         if n_ch > 1 and channel is None:
             raise InputError(f"{os.fspath(path)!r} has {n_ch} channels: choose one with channel=0..{n_ch - 1} "
