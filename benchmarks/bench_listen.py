@@ -58,9 +58,9 @@ def main() -> None:
         rows.append(("N = 100 as one chain (saturated, ~370 dB of small-signal gain)", r, m))
     expo = np.polyfit(np.log(ns[1:]), np.log(times[1:]), 1)[0]
     print(f"44.1 kHz white noise at 70 dB SPL, {opts.seconds:g} s per measurement\n")
-    print("| cochlea | real-time factor | steps per sample |\n|---|---|---|")
+    print("| cochlea | real-time factor | mean steps per sample |\n|---|---|---|")
     for name, r, m in rows:
-        print(f"| {name} | {r:.3g}x | {m} |")
+        print(f"| {name} | {r:.3g}x | {m:.3g} |")
     print(f"\ncompute time ~ N^{expo:.2f} (N = 100-1000)")
     rss = [int(subprocess.run([sys.executable, "-c", MEMORY.format(reps=k)], capture_output=True, text=True,
                               check=True).stdout) for k in (1, 10)]

@@ -136,7 +136,7 @@ def listen(
     else:
         typer.echo(f"{path.name}: {wave.duration_s:.3g} s at {wave.sample_rate_hz:g} Hz through {cochlea.n} "
                    f"oscillators ({record['cf_hz_range'][0]:.4g}-{record['cf_hz_range'][1]:.4g} Hz), "
-                   f"{stream.steps_per_sample} steps per sample; peak envelope "
+                   f"{stream.steps_per_sample:.3g} steps per sample on average; peak envelope "
                    f"{max(record['peak_envelope_db']):.1f} dB re 1e-4")
         for p in written:
             typer.echo(f"wrote {p}")

@@ -9,9 +9,10 @@ Between samples the input is interpolated band-limited (Kaiser-windowed sinc, 2Q
 to 0.465 fs) at the half steps of the integrator; this adds a delay of Q samples, also compensated.
 
 Integration. Lawson RK4 in the lab frame (``solvers.chain.integrate_sampled``): ``w_j (mu_j + i)`` is exact, so
-the step is set by the model and the input, not by the sample rate: ``m`` steps per sample with ``h Lambda <=
-c_h``, Lambda the fastest non-exact rate: the largest detuning of an input frequency in (0, pi fs) from a CF
-plus the nonlinear rate ``w_j (|mu_j| + 3 X_j)`` (X_j from ``|u_j|^3 <= |F_j|`` at the declared peak level).
+the step is set by the model and the input, not by the sample rate: each sample takes ``m = 1, 2, 4, ...`` steps,
+the fewest with ``h Lambda <= c_h`` for the rate at its start, Lambda the largest detuning of an input frequency
+in (0, pi fs) from a CF plus the nonlinear rate ``w_j (|mu_j| + 3 X_j)``, X_j the larger of ``|u_j|^2`` and
+``|F_j|^(2/3)``; at most the bound for the declared peak level (``|u_j|^3 <= |F_j|`` along the chain).
 ``Stream.process`` carries every state (filter histories, interpolator, integrator, decimation), so any chunking
 equals the one-shot run to round-off, and memory does not grow with the length of the sound.
 
@@ -125,11 +126,21 @@ class Stream:
                           f"{fs / 2:g} Hz (the highest {self.cochlea.cf_hz.max():.5g} Hz): they respond only to the "
                           "sound's content below it", UserWarning, stacklevel=2)
         peak = float(db_spl_to_amplitude(self.peak_db))
-        m = substeps(self.cochlea, fs, peak, self.rtol, real_input=self.input == "real")
+        m_max = substeps(self.cochlea, fs, peak, self.rtol, real_input=self.input == "real")
+        levels = int(np.ceil(np.log2(m_max))) + 1  # m = 1, 2, 4, ... >= the declared-peak bound
+        m = 1 << (levels - 1)
+        W = np.zeros((levels, 2 * INTERP_HALF, 2 * m))
+        for lev in range(levels):
+            W[lev, :, : 2 << lev] = interpolator(1 << lev)
+        w = self.cochlea.cf_rad_s
+        band = np.pi * fs
+        detune = w + band if self.input == "real" else np.maximum(w, band - w)
+        E = np.exp(np.outer(0.5 / (fs * (1 << np.arange(levels))), w * (self.cochlea.mu + 1j)))
         taps = hilbert_taps(fs, low) if self.input == "analytic" else np.zeros(1)
         D = (taps.size - 1) // 2
         self._state.update(
-            fs=fs, m=m, h=1.0 / (m * fs), taps=taps, D=D, W=interpolator(m), peak=peak, decim=decim,
+            fs=fs, m=m, taps=taps, D=D, W=W, E=E, E2=E * E, detune=detune, c_h=step_size_constant(self.rtol),
+            steps=0, samples=0, peak=peak, decim=decim,
             x_hist=np.zeros(taps.size - 1), a_hist=np.zeros(2 * INTERP_HALF - 1, complex),
             u=np.zeros(self.cochlea.n, complex), emitted=-(D + INTERP_HALF), block=np.zeros((0, self.cochlea.n)),
             n_blocks=0, n_in=0, done=False)
@@ -140,7 +151,14 @@ class Stream:
         return self._state["D"] + INTERP_HALF
 
     @property
-    def steps_per_sample(self) -> int:
+    def steps_per_sample(self) -> float:
+        """Mean steps per input sample so far (each sample takes 1, 2, 4, ... steps, by the state's rates)."""
+        st = self._state
+        return st["steps"] / st["samples"] if st["samples"] else 0.0
+
+    @property
+    def max_steps_per_sample(self) -> int:
+        """The steps a sample takes at the declared peak level (the most any sample takes)."""
         return self._state["m"]
 
     def process(self, chunk) -> xr.Dataset:
@@ -184,11 +202,13 @@ class Stream:
         rows = abuf.size - 2 * Q + 1  # positions p with a[p - Q + 1 .. p + Q] available
         out = np.zeros((max(rows, 0), c.n), complex)
         if rows > 0:
-            win = np.lib.stride_tricks.sliding_window_view(abuf, 2 * Q)[:rows]
-            tab = win @ st["W"]
+            win = np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(abuf, 2 * Q)[:rows])
             nxt = abuf[Q : Q + rows]  # a[p + 1]
-            bad = integrate_sampled(st["u"], c.cf_rad_s, c.mu, c.coupling, c.feeds, np.ascontiguousarray(tab), nxt,
-                                    st["h"], out)
+            used = np.zeros(rows, dtype=np.int64)
+            bad = integrate_sampled(st["u"], c.cf_rad_s, c.mu, c.coupling, c.feeds, win, nxt, st["W"], st["E"],
+                                    st["E2"], st["fs"], st["c_h"], st["detune"], out, used)
+            st["steps"] += int(used.sum())
+            st["samples"] += rows
             if bad >= 0:
                 t = (st["emitted"] + bad) / st["fs"]
                 j = int(np.flatnonzero(~np.isfinite(st["u"]))[0]) + 1
@@ -226,7 +246,7 @@ class Stream:
                                "units": "dB re the amplitude of 0 dB SPL"})
         ds = xr.Dataset(data, coords={"time_s": ("time", t, {"units": "s", "long_name": "input time (filter delay "
                                                           "compensated)"}), **coords})
-        ds.attrs.update(c.attrs(), sample_rate_hz=fs, input=self.input, steps_per_sample=st["m"],
+        ds.attrs.update(c.attrs(), sample_rate_hz=fs, input=self.input, max_steps_per_sample=st["m"],
                         delay_samples=self.delay_samples, low_hz=self.low_hz, peak_db=self.peak_db,
                         frequency_units=f"{HZ}, {RAD_S}")
         return ds

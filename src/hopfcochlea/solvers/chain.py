@@ -74,25 +74,49 @@ def integrate_chain(u, cf, mu, kappa, feeds, w_ref, amp, nu, t0, h, n_steps, rec
 
 
 @njit(cache=True, nogil=True)
-def integrate_sampled(u, cf, mu, kappa, feeds, tab, nxt, h, out):
-    """Integrate the chain (lab frame, in place on ``u``) through ``R = tab.shape[0]`` input samples of
-    ``m = tab.shape[1] // 2`` steps of size ``h`` each: ``tab[r, k]`` is the input at ``t_r + k h / 2`` and
-    ``nxt[r]`` the input at ``t_{r+1}``. The state at each ``t_r`` (before its steps) goes to ``out[r]``.
-    Returns the first sample whose steps made a state non-finite, or -1."""
+def integrate_sampled(u, cf, mu, kappa, feeds, win, nxt, weights, E_levels, E2_levels, fs, c_h, detune, out, used):
+    """Integrate the chain (lab frame, in place on ``u``) through ``R = win.shape[0]`` input samples.
+
+    Sample r takes ``m = 2^l`` steps of ``h = 1 / (m fs)``, the smallest power of two with ``h Lambda <= c_h``
+    for the rate at its start, ``Lambda = max_j detune_j + w_j (|mu_j| + 3 X_j)``, ``X_j`` the larger of
+    ``|u_j|^2`` and ``|F_j|^(2/3)`` (and of mu_j > 0), at most the declared-peak level ``weights.shape[0] - 1``:
+    the step follows the state, so chunking cannot change it. The input at ``t_r + k h / 2`` is ``win[r] @
+    weights[l][:, k]`` (band-limited interpolation) and ``nxt[r]`` the input at ``t_{r+1}``; ``E_levels[l]`` holds
+    ``exp(w_j (mu_j + i) h / 2)`` and ``E2_levels[l]`` its square. The state at each ``t_r`` goes to ``out[r]``,
+    the steps taken to ``used[r]``. Returns the first sample whose steps made a state non-finite, or -1."""
     N = cf.size
-    E = np.exp(cf * (mu + 1j) * (0.5 * h))
-    E2 = E * E
     s1 = np.empty(N, dtype=np.complex128)
     s2 = np.empty(N, dtype=np.complex128)
     s3 = np.empty(N, dtype=np.complex128)
     s4 = np.empty(N, dtype=np.complex128)
-    m = tab.shape[1] // 2
-    for r in range(tab.shape[0]):
+    n_levels = weights.shape[0]
+    n_taps = win.shape[1]
+    F = np.empty(weights.shape[2], dtype=np.complex128)
+    for r in range(win.shape[0]):
         out[r, :] = u
+        centre = abs(win[r, n_taps // 2 - 1])  # the input at t_r
+        rate = 0.0
+        for j in range(N):
+            drive = centre if feeds[j] < 0 else abs(kappa) * abs(u[feeds[j]])
+            xj = max(u[j].real * u[j].real + u[j].imag * u[j].imag, drive ** (2.0 / 3.0), mu[j])
+            rate = max(rate, detune[j] + cf[j] * (abs(mu[j]) + 3.0 * xj))
+        level = 0
+        while level < n_levels - 1 and rate / (fs * (1 << level)) > c_h:
+            level += 1
+        m = 1 << level
+        h = 1.0 / (m * fs)
+        for k in range(2 * m):
+            acc = 0j
+            for q in range(n_taps):
+                acc += win[r, q] * weights[level, q, k]
+            F[k] = acc
+        E = E_levels[level]
+        E2 = E2_levels[level]
         for s in range(m):
-            fc = tab[r, 2 * s + 2] if s < m - 1 else nxt[r]
-            if not chain_rk4(u, E, E2, h, cf, kappa, feeds, tab[r, 2 * s], tab[r, 2 * s + 1], fc, s1, s2, s3, s4):
+            fc = F[2 * s + 2] if s < m - 1 else nxt[r]
+            if not chain_rk4(u, E, E2, h, cf, kappa, feeds, F[2 * s], F[2 * s + 1], fc, s1, s2, s3, s4):
                 return r
+        used[r] = m
     return -1
 
 
