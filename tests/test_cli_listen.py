@@ -60,6 +60,8 @@ def _bad(tmp_path, kind):
         sf.write(p, np.zeros((1000, 2)) + 0.1, FS, subtype="FLOAT")
     elif kind == "no samples":
         sf.write(p, np.zeros(0), FS, subtype="FLOAT")
+    elif kind == "tiny":
+        sf.write(p, np.full(10, 0.01), FS, subtype="FLOAT")
     else:
         Waveform.tone(1000.0, 60.0, 0.1, FS).write(p, full_scale_db=100.0)
     return p
@@ -73,7 +75,8 @@ def _bad(tmp_path, kind):
     ("good", ["--n", "0"], "--n"), ("good", ["--cf-map", "bark"], "cf-map"),
     ("good", ["--low-hz", "5000", "--high-hz", "100"], "low"),
     ("good", ["--level-db", "60", "--full-scale-db", "100"], "one of them"),
-    ("good", ["--output-rate-hz", "3000"], "output_rate_hz"),
+    ("good", ["--output-rate-hz", "3000"], "output_rate_hz"), ("good", ["--output-rate-hz", "0"], "output_rate_hz"),
+    ("tiny", ["--output-rate-hz", "100"], "no output"),
 ])
 def test_bad_input_is_one_line_exit_2_and_no_file(tmp_path, capsys, kind, extra, says):
     out, png = tmp_path / "o.nc", tmp_path / "o.png"

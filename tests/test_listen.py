@@ -145,3 +145,9 @@ def test_edge_cases_of_the_stream(tmp_path):
     (tmp_path / "cut.wav").write_bytes(data[: len(data) // 2])  # cut mid-data: the header says more
     with pytest.raises(InputError, match="truncated"):
         Waveform.read(tmp_path / "cut.wav")
+
+
+def test_progress_follows_the_sound():
+    calls = []
+    run(Cochlea.greenwood(4, 300.0, 3000.0), Waveform.noise(40.0, 2.5, FS), progress=lambda d, t: calls.append((d, t)))
+    assert calls == [(16000, 40000), (32000, 40000), (40000, 40000)]

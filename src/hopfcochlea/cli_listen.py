@@ -11,9 +11,6 @@ import typer
 from .cli import JSON_OPT, _json, app
 from .errors import InputError
 
-#: Seconds of sound per chunk (the progress bar advances by chunks; memory does not grow with the length).
-CHUNK_S = 1.0
-
 
 class CfMap(StrEnum):
     greenwood = "greenwood"
@@ -78,7 +75,7 @@ def listen(
     import numpy as np
 
     from .cli import _check_writable
-    from .listen import Stream, peak_db
+    from .listen import run
     from .waveform import Waveform
 
     if level_db is not None and full_scale_db is not None:
@@ -94,21 +91,11 @@ def listen(
         option = "--level-db" if level_db is not None else "--full-scale-db"
         raise InputError(str(exc).replace("db_spl", option)) from None
     cochlea = _cochlea(cf_map, n, low_hz, high_hz, chains, mu)
-    stream = Stream(cochlea, wave.sample_rate_hz, peak_db=peak_db(wave), output_rate_hz=output_rate_hz)
-    step = max(1, int(CHUNK_S * wave.sample_rate_hz))
-    parts = []
-    from rich.progress import Progress
-
-    with Progress(transient=True, disable=wave.duration_s < 3.0) as bar:
-        task = bar.add_task(f"listening to {path.name}", total=wave.n_samples)
-        for start in range(0, wave.n_samples, step):
-            parts.append(stream.process(wave.samples[start : start + step]))
-            bar.update(task, advance=min(step, wave.n_samples - start))
-        parts.append(stream.finish())
-    import xarray as xr
-
-    ds = xr.concat(parts, "time", data_vars="minimal", coords="minimal", compat="override", combine_attrs="override")
+    ds = run(cochlea, wave, output_rate_hz, progress=wave.duration_s >= 3.0)
     ds.attrs.update(source=str(path), duration_s=wave.duration_s)
+    if ds.sizes["time"] == 0:
+        raise InputError(f"{path.name}: {wave.n_samples} samples give no output at --output-rate-hz "
+                         f"{output_rate_hz:g} (fewer than one block)")
     written = []
     if out is not None:
         from .io import to_netcdf
@@ -119,13 +106,10 @@ def listen(
         from .experiments.render import render_png
 
         written.append(render_png(cochleagram.plot, (ds, wave, f"{path.name}: {cochlea.n} oscillators"), plot))
-    if ds.sizes["time"] == 0:
-        raise InputError(f"{path.name}: {wave.n_samples} samples give no output at --output-rate-hz "
-                         f"{output_rate_hz:g} (fewer than one block)")
     peak_env = ds.envelope.max("time")
     record = {"file": str(path), "duration_s": wave.duration_s, "sample_rate_hz": wave.sample_rate_hz,
               "n": cochlea.n, "cf_hz_range": [float(cochlea.cf_hz.min()), float(cochlea.cf_hz.max())],
-              "steps_per_sample": stream.steps_per_sample, "peak_envelope": peak_env.values.tolist(),
+              "max_steps_per_sample": ds.attrs["max_steps_per_sample"], "peak_envelope": peak_env.values.tolist(),
               "peak_envelope_db": (20 * np.log10(np.maximum(peak_env.values, 1e-300) / 1e-4)).tolist(),
               "units": {"peak_envelope": "input amplitude units (0 dB SPL = 1e-4)",
                         "peak_envelope_db": "dB re 1e-4", "duration_s": "s", "sample_rate_hz": "Hz",
@@ -136,7 +120,7 @@ def listen(
     else:
         typer.echo(f"{path.name}: {wave.duration_s:.3g} s at {wave.sample_rate_hz:g} Hz through {cochlea.n} "
                    f"oscillators ({record['cf_hz_range'][0]:.4g}-{record['cf_hz_range'][1]:.4g} Hz), "
-                   f"{stream.steps_per_sample:.3g} steps per sample on average; peak envelope "
+                   f"at most {ds.attrs['max_steps_per_sample']} steps per sample; peak envelope "
                    f"{max(record['peak_envelope_db']):.1f} dB re 1e-4")
         for p in written:
             typer.echo(f"wrote {p}")

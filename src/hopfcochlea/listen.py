@@ -260,14 +260,37 @@ def peak_db(waveform: Waveform) -> float:
     return float(20 * np.log10(peak / 1e-4)) + 1.0
 
 
-def run(cochlea: Cochlea, waveform: Waveform, output_rate_hz: float | None = None, *, input: str = "analytic",
-        low_hz: float | None = None, rtol: float = 1e-4) -> xr.Dataset:
+def run(cochlea: Cochlea, waveform: Waveform, output_rate_hz: float | None = None, progress=False, *,
+        input: str = "analytic", low_hz: float | None = None, rtol: float = 1e-4) -> xr.Dataset:
     """The response of every oscillator to ``waveform`` (one :class:`Stream`, the peak level taken from the
-    sound): ``response`` (complex z_j(t)), ``envelope`` and ``envelope_db`` over ``time`` x ``oscillator``."""
+    sound): ``response`` (complex z_j(t)), ``envelope`` and ``envelope_db`` over ``time`` x ``oscillator``.
+    ``progress``: ``True`` for a rich progress bar, or a callable ``progress(done, total)`` (samples), called once a
+    second of sound."""
     if not isinstance(waveform, Waveform):
         raise InputError(f"waveform: need a Waveform, got {type(waveform).__name__}")
     stream = Stream(cochlea, waveform.sample_rate_hz, peak_db=peak_db(waveform), input=input, low_hz=low_hz,
                     output_rate_hz=output_rate_hz, rtol=rtol)
-    parts = [stream.process(waveform.samples), stream.finish()]
+    step = max(1, int(round(waveform.sample_rate_hz)))
+    parts = []
+    bar = None
+    report = progress if callable(progress) else None
+    if progress is True:
+        from rich.progress import Progress
+
+        bar = Progress(transient=True)
+        bar.start()
+        task = bar.add_task("listening", total=waveform.n_samples)
+
+        def report(done, total):
+            bar.update(task, completed=done)
+    try:
+        for start in range(0, waveform.n_samples, step):
+            parts.append(stream.process(waveform.samples[start : start + step]))
+            if report is not None:
+                report(min(start + step, waveform.n_samples), waveform.n_samples)
+        parts.append(stream.finish())
+    finally:
+        if bar is not None:
+            bar.stop()
     return xr.concat(parts, "time", data_vars="minimal", coords="minimal", compat="override",
                      combine_attrs="override")
