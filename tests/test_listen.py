@@ -47,13 +47,13 @@ def test_any_chunking_equals_the_one_shot_run():
     np.testing.assert_array_equal(t, one.time_s.values)
 
 
-def test_two_tones_from_a_waveform_match_the_steady_state():
-    """Probe at a CF and suppressor at r = 0.5: demodulated over whole beat periods at the end of the sound, the
-    probe and suppressor components equal harmonic balance's (1e-4 relative)."""
+def test_two_tones_from_a_wav_file_match_the_steady_state(tmp_path):
+    """A two-tone WAV (probe at a CF, suppressor at r = 0.5): demodulated over whole beat periods at the end of the
+    sound, the probe and suppressor components equal harmonic balance's (1e-4 relative)."""
     c = Cochlea.from_hz([4000.0, 2000.0, 1000.0, 500.0, 250.0, 125.0])
     fp, fs_ = 1000.0, 500.0  # the beat period is 32 samples: demodulation over whole periods is exact
-    w = Waveform.tones([fp, fs_], [50.0, 60.0], 1.0, FS, ramp_s=0.01)
-    ds = run(c, w)
+    Waveform.tones([fp, fs_], [50.0, 60.0], 1.0, FS, ramp_s=0.01).write(tmp_path / "two.wav", full_scale_db=100.0)
+    ds = run(c, Waveform.read(tmp_path / "two.wav").at_full_scale(100.0))
     beat = FS / (fp - fs_)  # samples per beat period
     n = int(beat * np.floor(4000 / beat))
     seg = ds.response.isel(time=slice(-n - 800, -800))

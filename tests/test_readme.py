@@ -53,3 +53,22 @@ def test_example_runs(tmp_path):
 
     ds = open_dataset(tmp_path / "ex.nc")
     assert ds.probe_amplitude.dims == ("sup_ratio", "sup_db", "oscillator") and bool(ds.converged.all())
+
+
+def test_readme_table_of_the_listen_default_cochlea():
+    """The README's gain and I/O table of the default ``listen`` cochlea, recomputed with the exact cascade."""
+    import numpy as np
+
+    from hopfcochlea import Cochlea, single_tone_response
+
+    c = Cochlea.greenwood(100, chains=10)
+    rows = re.findall(r"\| (\d+) Hz \| oscillator (\d+) \(([\d.]+) Hz\) \| ([\d.]+) dB \| ([\d.]+) dB/dB \|",
+                      README.read_text())
+    assert len(rows) == 3
+    lev = np.array([40.0, 50.0, 60.0])
+    for tone, osc, cf, gain, slope in rows:
+        j = int(np.argmin(np.abs(np.log(c.cf_hz / float(tone)))))
+        assert j + 1 == int(osc) and round(float(c.cf_hz[j]), 1) == float(cf)
+        assert round(float(c.small_signal_gain(c.cf_hz[j]).gain_db.values[0, j]), 1) == float(gain)
+        a = single_tone_response(c, freq_hz=float(c.cf_hz[j]), level_db=lev).amplitude.values[:, j]
+        assert round(float(np.polyfit(lev, 20 * np.log10(a), 1)[0]), 3) == float(slope)
