@@ -206,6 +206,17 @@ class _progress:
             self._bar.stop()
 
 
+def solve_points(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarray, g: np.ndarray,
+                 method: str = "hb") -> dict:
+    """Two-tone steady states at arbitrary points (1-D ``wp``, ``D = w_s - w_p``, complex ``f``, ``g``), not a
+    grid: for protocols that search (root finding over level and frequency at once). The arrays of
+    :func:`solve_two_tone`, per (point, oscillator)."""
+    require_quiescent(cochlea)
+    opts = _options(TwoTone(0.0, 0.0, 2.0), method, 1e-6, "bound", None, None, None, False, False)
+    arrays = [np.ravel(np.asarray(v)) for v in (wp, D, f, g)]
+    return solve_two_tone(cochlea, *(a.astype(float) for a in arrays[:2]), *arrays[2:], opts)
+
+
 def solve_two_tone(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarray, g: np.ndarray, opts: Options,
                    progress: Callable[[int, int], None] | None = None) -> dict:
     """Solve every point of the flattened grid (1-D ``wp, D, f, g``); returns the arrays of

@@ -1,0 +1,184 @@
+"""Two-tone suppression tuning curves (cf. Ruggero, Robles & Rich 1992 for the basilar membrane).
+
+For each suppressor frequency ``w_s = r w_p``: the lowest suppressor level at which the probe component at the
+probe place falls ``criterion_db`` below the probe alone,
+
+    S(L) = 20 log10( A_j(L) / A_j,alone ) <= -criterion          (amplitude convention; "paper": 10 log10),
+
+found by a scan of levels (every ratio and level in one harmonic-balance batch) and then by bisection inside
+the first bracket, every ratio at once, to 0.001 dB. The growth rate is the slope of S (dB of suppression per dB
+of suppressor level) over ``growth_span_db`` above the threshold. Where no level up to ``max_db`` suppresses
+enough, the threshold is NaN and ``status`` says why.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+import numpy as np
+import xarray as xr
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
+
+from ..dataset import probe_alone
+from ..errors import InputError
+from ..model import Cochlea
+from ..status import OK
+from ..steady import solve_points
+from ..stimulus import TwoTone
+from ..units import CONVENTION_LABEL, HZ, LEVEL_UNITS, RAD_S, db_factor, db_spl_to_amplitude
+
+#: Resolution of the thresholds, dB.
+TOLERANCE_DB = 1e-3
+
+
+class TuningStatus(IntEnum):
+    OK = 0
+    #: no suppressor level up to ``max_db`` reaches the criterion.
+    NO_THRESHOLD = 1
+    #: harmonic balance did not converge at a level the search needed.
+    SOLVER_FAILED = 2
+
+
+def ancestors(cochlea: Cochlea, oscillator: int) -> tuple[Cochlea, int]:
+    """The sub-cochlea of ``oscillator`` (1-based) and the oscillators feeding it, in order, and its index there:
+    in a feed-forward chain nothing else reaches it."""
+    keep = []
+    j = oscillator - 1
+    while j >= 0:
+        keep.append(j)
+        j = int(cochlea.feeds[j])
+    keep = keep[::-1]
+    feeds = np.arange(-1, len(keep) - 1)  # a single path: each kept oscillator feeds the next
+    sub = Cochlea(cf_rad_s=cochlea.cf_rad_s[keep], mu=cochlea.mu[keep], coupling=cochlea.coupling, feeds=feeds)
+    return sub, len(keep)
+
+
+def _suppression(cochlea: Cochlea, wp: float, f: complex, j: int, alone: float, ratio: np.ndarray,
+                 level: np.ndarray, factor: float) -> tuple[np.ndarray, np.ndarray]:
+    """S and solver success at the (ratio, level) pairs (equal 1-D arrays): one harmonic-balance batch."""
+    out = solve_points(cochlea, np.full(ratio.size, wp), (ratio - 1.0) * wp, np.full(ratio.size, f, complex),
+                       np.asarray(db_spl_to_amplitude(level), complex).reshape(ratio.shape))
+    K = out["K"]
+    a = np.abs(out["spectrum"][:, j - 1, K])
+    with np.errstate(divide="ignore"):
+        return factor * np.log10(a / alone), out["status"][:, j - 1] == OK
+
+
+def suppression_tuning(cochlea: Cochlea, probe_db: float = 30.0, probe_oscillator: int = 5,
+                       criterion_db: float = 1.0, sup_ratio: ArrayLike | None = None, max_db: float = 120.0,
+                       min_db: float = -20.0, scan_step_db: float = 5.0, growth_span_db: float = 10.0,
+                       convention: str = "amplitude") -> xr.Dataset:
+    """Suppression threshold and growth rate at the probe place for each suppressor frequency ratio.
+
+    Returns ``threshold_db`` (dB SPL, NaN where none), ``growth_db_per_db`` and ``status`` over ``sup_ratio``, with
+    ``sup_hz``/``sup_rad_s``; the probe at the CF of ``probe_oscillator``. Default ratios: 0.1..10 in 101 log
+    steps without r = 1 (the probe's own frequency).
+    """
+    if sup_ratio is None:  # 0.1..10 in 101 log steps, without the middle one (r = 1 is the probe itself)
+        r = np.delete(np.geomspace(0.1, 10.0, 101), 50)
+    else:
+        r = np.atleast_1d(np.asarray(sup_ratio, float))
+    if r.ndim != 1 or r.size == 0 or not np.all(np.isfinite(r)) or np.any(r <= 0) or np.any(r == 1.0):
+        raise InputError("sup_ratio: need positive finite ratios other than 1")
+    if not (np.isfinite(criterion_db) and 0 < criterion_db < 60):
+        raise InputError(f"criterion_db: need 0 < criterion_db < 60, got {criterion_db!r}")
+    if not (np.isfinite(probe_db) and np.isfinite(max_db) and np.isfinite(min_db) and min_db < max_db):
+        raise InputError("probe_db, min_db, max_db: need finite levels with min_db < max_db")
+    if not 1 <= int(probe_oscillator) <= cochlea.n:
+        raise InputError(f"probe_oscillator: need 1..{cochlea.n}, got {probe_oscillator!r}")
+    factor = db_factor(convention)
+    wp = float(cochlea.cf_rad_s[int(probe_oscillator) - 1])
+    # the probe place depends only on the oscillators that feed it: solve those alone
+    cochlea, j = ancestors(cochlea, int(probe_oscillator))
+    stim = TwoTone(probe_db, 0.0, 2.0, probe_rad_s=wp)
+    f = complex(db_spl_to_amplitude(probe_db))
+    alone = float(np.abs(probe_alone(cochlea, stim, wp))[j - 1])
+    # 1. the scan: every ratio at every level of the grid, one batch
+    grid = np.arange(min_db, max_db + 0.5 * scan_step_db, scan_step_db)
+    rr, ll = np.meshgrid(r, grid, indexing="ij")
+    S, ok = _suppression(cochlea, wp, f, j, alone, rr.ravel(), ll.ravel(), factor)
+    S, ok = S.reshape(rr.shape), ok.reshape(rr.shape)
+    reached = (S <= -criterion_db) & ok
+    status = np.full(r.size, int(TuningStatus.NO_THRESHOLD))
+    first = np.argmax(reached, axis=1)
+    has = reached.any(axis=1)
+    failed = ~ok[np.arange(r.size), np.where(has, first, grid.size - 1)] | ~ok.all(axis=1) & ~has
+    lo = np.where(has & (first > 0), grid[np.maximum(first - 1, 0)], grid[0])
+    hi = np.where(has, grid[first], np.nan)
+    # 2. inside the first bracket: regula falsi with the Illinois modification, every ratio at once (S is smooth
+    # in the level, so this converges superlinearly), then the bracket is closed to TOLERANCE_DB
+    rows = np.arange(r.size)
+    f_lo = np.where(has & (first > 0), S[rows, np.maximum(first - 1, 0)] + criterion_db, np.nan)
+    f_hi = np.where(has, S[rows, first] + criterion_db, np.nan)
+    side = np.zeros(r.size, dtype=int)
+    x_prev = np.full(r.size, np.nan)
+    estimate = np.where(has, grid[first], np.nan)
+    live = np.flatnonzero(has & (first > 0))
+    for _ in range(60):
+        if live.size == 0:
+            break
+        x = hi[live] - f_hi[live] * (hi[live] - lo[live]) / (f_hi[live] - f_lo[live])
+        x = np.where(np.isfinite(x) & (x > lo[live]) & (x < hi[live]), x, 0.5 * (lo[live] + hi[live]))
+        sv, good = _suppression(cochlea, wp, f, j, alone, r[live], x, factor)
+        failed[live[~good]] = True
+        fv = sv + criterion_db
+        below = (fv <= 0) & good
+        b, a = live[below], live[~below]
+        hi[b], f_hi[b] = x[below], fv[below]
+        f_lo[b[side[b] == -1]] *= 0.5  # Illinois: the end that stays is halved, so both ends converge
+        side[b] = -1
+        lo[a], f_lo[a] = x[~below], fv[~below]
+        f_hi[a[side[a] == 1]] *= 0.5
+        side[a] = 1
+        estimate[live] = x
+        # converged: the bracket within the tolerance, or superlinear steps far below it
+        done = ((hi[live] - lo[live]) <= TOLERANCE_DB) | (np.abs(x - x_prev[live]) < 0.05 * TOLERANCE_DB)
+        x_prev[live] = x
+        live = live[~done]
+    threshold = np.where(has, np.where(first > 0, estimate, grid[0]), np.nan)
+    status[has] = int(TuningStatus.OK)
+    status[failed] = int(TuningStatus.SOLVER_FAILED)
+    threshold[failed] = np.nan
+    # 3. growth rate over the span above threshold
+    growth = np.full(r.size, np.nan)
+    g_idx = np.flatnonzero(status == TuningStatus.OK)
+    if g_idx.size:
+        s0, ok0 = _suppression(cochlea, wp, f, j, alone, r[g_idx], threshold[g_idx], factor)
+        s1, ok1 = _suppression(cochlea, wp, f, j, alone, r[g_idx], threshold[g_idx] + growth_span_db, factor)
+        growth[g_idx] = np.where(ok0 & ok1, (s0 - s1) / growth_span_db, np.nan)
+    conv = CONVENTION_LABEL[convention]
+    return xr.Dataset(
+        {"threshold_db": ("sup_ratio", threshold, {"long_name": f"suppressor level suppressing the probe by "
+                                                   f"{criterion_db:g} dB ({conv})", "units": LEVEL_UNITS}),
+         "growth_db_per_db": ("sup_ratio", growth, {"long_name": f"dB of suppression per dB of suppressor level "
+                                                    f"over {growth_span_db:g} dB above threshold ({conv})",
+                                                    "units": "1"}),
+         "status": ("sup_ratio", status.astype(np.int8), {
+             "long_name": "threshold search status", "flag_values": np.array([int(s) for s in TuningStatus], np.int8),
+             "flag_meanings": " ".join(s.name.lower() for s in TuningStatus), "units": "1"}),
+         "scan_suppression_db": (("sup_ratio", "scan_db"), S, {"long_name": f"suppression on the scan grid ({conv})",
+                                                              "units": "dB"})},
+        coords={"sup_ratio": ("sup_ratio", r, {"long_name": "w_s / w_p", "units": "1"}),
+                "sup_hz": ("sup_ratio", r * wp / (2 * np.pi), {"units": HZ}),
+                "sup_rad_s": ("sup_ratio", r * wp, {"units": RAD_S}),
+                "scan_db": ("scan_db", grid, {"units": LEVEL_UNITS, "long_name": "scan levels"})},
+        attrs={**cochlea.attrs(), "probe_db": float(probe_db), "probe_oscillator": j, "probe_hz": wp / (2 * np.pi),
+               "criterion_db": float(criterion_db), "convention": convention, "max_db": float(max_db),
+               "tolerance_db": TOLERANCE_DB, "protocol": "two-tone suppression tuning curve"},
+    )
+
+
+def plot(ds: xr.Dataset) -> Figure:
+    """Suppression thresholds vs suppressor frequency at the probe place, the probe marked."""
+    fig = Figure(figsize=(6.0, 4.0), layout="constrained")
+    ax = fig.add_subplot()
+    ax.semilogx(ds.sup_hz, ds.threshold_db, "o-", ms=3, label=f"{ds.attrs['criterion_db']:g} dB suppression")
+    ax.plot([ds.attrs["probe_hz"]], [ds.attrs["probe_db"]], "kv", label="probe")
+    ax.set_xlabel("suppressor frequency (Hz)")
+    ax.set_ylabel("suppressor level (dB SPL)")
+    ax.set_title(f"suppression tuning curve at oscillator {ds.attrs['probe_oscillator']} "
+                 f"({ds.attrs['convention']} convention)", fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    return fig

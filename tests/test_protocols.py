@@ -1,0 +1,62 @@
+"""Suppression tuning curves against brute-force level scans of the steady state."""
+
+import numpy as np
+import pytest
+
+from hopfcochlea import Cochlea, InputError, TwoTone, steady_state
+from hopfcochlea.protocols.suppression import TuningStatus, plot, suppression_tuning
+
+RATIOS = np.array([0.25, 0.6, 0.9, 1.15, 1.6, 4.0, 8.0])
+
+
+@pytest.fixture(scope="module")
+def curve():
+    return suppression_tuning(Cochlea.paper(), sup_ratio=RATIOS)
+
+
+def _suppression(ratio, levels):
+    d = steady_state(Cochlea.paper(), TwoTone(30.0, levels, ratio), method="hb")
+    return d.suppression_db.sel(oscillator=5).values
+
+
+def test_thresholds_agree_with_a_fine_brute_force_scan(curve):
+    """0.001 dB steps around each threshold: the first level suppressing by 1 dB is within 0.01 dB of it."""
+    assert bool((curve.status == TuningStatus.OK).all())
+    for r, thr in zip(RATIOS, curve.threshold_db.values, strict=True):
+        levels = np.round(thr, 3) + np.arange(-0.02, 0.0205, 0.001)
+        s = _suppression(r, levels)
+        brute = levels[np.argmax(s <= -1.0)]
+        assert s[0] > -1.0 and s[-1] <= -1.0 and abs(brute - thr) <= 0.01, (r, thr, brute)
+
+
+def test_no_threshold_is_missed_or_misplaced(curve):
+    """A 1 dB scan from -20 to 120 dB SPL for every ratio: the threshold lies in the scan's first crossing step."""
+    grid = np.arange(-20.0, 121.0, 1.0)
+    for r, thr in zip(RATIOS, curve.threshold_db.values, strict=True):
+        s = _suppression(r, grid)
+        k = int(np.argmax(s <= -1.0))
+        assert grid[k] - 1.0 < thr <= grid[k] + 1e-9, (r, thr, grid[k])
+
+
+def test_growth_rate_is_the_slope_above_threshold(curve):
+    for r, thr, g in zip(RATIOS, curve.threshold_db.values, curve.growth_db_per_db.values, strict=True):
+        s = _suppression(r, np.array([thr, thr + 10.0]))
+        assert g == pytest.approx((s[0] - s[1]) / 10.0, rel=1e-9)
+
+
+def test_no_threshold_below_max_db_is_nan_with_a_reason():
+    ds = suppression_tuning(Cochlea.paper(), sup_ratio=[0.25, 1.15], max_db=40.0)
+    assert np.isnan(ds.threshold_db.values[0]) and ds.status.values[0] == TuningStatus.NO_THRESHOLD
+    assert ds.status.values[1] == TuningStatus.OK
+    assert len(plot(ds).axes) == 1
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [({"criterion_db": 0.0}, "criterion_db"),
+                                               ({"criterion_db": 60.0}, "criterion_db"),
+                                               ({"sup_ratio": [1.0]}, "sup_ratio"),
+                                               ({"sup_ratio": [-2.0]}, "sup_ratio"),
+                                               ({"probe_oscillator": 11}, "probe_oscillator"),
+                                               ({"max_db": np.nan}, "max_db"), ({"convention": "x"}, "convention")])
+def test_bad_arguments(kwargs, field):
+    with pytest.raises(InputError, match=field):
+        suppression_tuning(Cochlea.paper(), **kwargs)
