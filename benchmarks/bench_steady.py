@@ -116,6 +116,11 @@ def main() -> None:
     t_grid_td = best_of(lambda: steady_state(c, grid5, method="time"), 1)
     rows.append(("Fig. 3 grid, 5 dB steps (60 points), time domain", t_grid_td, ""))
 
+    from hopfcochlea import suppression_tuning
+
+    suppression_tuning(c)
+    t_tune = best_of(lambda: suppression_tuning(c), 3)
+    rows.append(("suppression tuning curve, 100 suppressor frequencies, to 0.001 dB (paper chain)", t_tune, ""))
     code = ("import numpy as np, resource, time, hopfcochlea as hc; t = time.perf_counter();"
             "ds = hc.steady_state(hc.Cochlea.paper(), hc.TwoTone(30, np.linspace(30, 100, 100), "
             "np.geomspace(0.1, 10, 101)[np.r_[0:50, 51:101]]), strict=False);"

@@ -60,3 +60,29 @@ def test_no_threshold_below_max_db_is_nan_with_a_reason():
 def test_bad_arguments(kwargs, field):
     with pytest.raises(InputError, match=field):
         suppression_tuning(Cochlea.paper(), **kwargs)
+
+
+def test_tuning_command(tmp_path, capsys):
+    import json
+
+    from .test_cli_io import run
+
+    code, out, err = run(["tuning", "--ratios", "0.2:8:6", "--json", "--out", str(tmp_path)], capsys)
+    assert code == 0, err
+    rec = json.loads(out)
+    assert len(rec["sup_ratio"]) == 6 and rec["status"] == ["ok"] * 6 and rec["units"]["threshold_db"] == "dB SPL"
+    ref = suppression_tuning(Cochlea.paper(), sup_ratio=rec["sup_ratio"])
+    np.testing.assert_allclose(rec["threshold_db"], ref.threshold_db.values, rtol=1e-12)
+    assert (tmp_path / "tuning.nc").exists() and (tmp_path / "tuning.png").stat().st_size > 10_000
+    code, out, _ = run(["tuning", "--ratios", "0.25:0.5:2", "--max-db", "30", "--json"], capsys)
+    assert json.loads(out)["threshold_db"] == [None, None]
+
+
+@pytest.mark.parametrize("argv", [["--criterion-db", "0"], ["--criterion-db", "60"], ["--ratios", "0:2:5"],
+                                  ["--ratios", "1:1:1"], ["--ratios", "a:b"], ["--max-db", "nan"],
+                                  ["--probe-oscillator", "12"], ["--convention", "loud"]])
+def test_tuning_bad_input(argv, capsys, tmp_path):
+    from .test_cli_io import run
+
+    code, _, err = run(["tuning", *argv, "--out", str(tmp_path / "o")], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and not (tmp_path / "o" / "tuning.nc").exists()

@@ -22,6 +22,7 @@ _EXPORTS = {
     "Waveform": "waveform",
     "Stream": "listen",
     "run": "listen",
+    "suppression_tuning": "protocols.suppression",
     "small_signal_gain": "linear",
     "HopfCochleaError": "errors",
     "InputError": "errors",

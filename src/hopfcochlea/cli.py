@@ -350,4 +350,5 @@ if __name__ == "__main__":  # pragma: no cover
     main()
 
 
-from . import cli_listen  # noqa: E402, F401  (registers the listen command)
+# the commands defined in their own modules register themselves on ``app``
+from . import cli_listen, cli_protocols  # noqa: E402, F401
