@@ -86,3 +86,32 @@ def test_tuning_bad_input(argv, capsys, tmp_path):
 
     code, _, err = run(["tuning", *argv, "--out", str(tmp_path / "o")], capsys)
     assert code == 2 and len(err.strip().splitlines()) == 1 and not (tmp_path / "o" / "tuning.nc").exists()
+
+
+def test_low_level_tuning_curve_is_the_linear_chain():
+    """At a criterion of -30 dB re 1e-4 the place is linear: the iso-response level at every frequency is the
+    criterion minus the exact small-signal gain (to 1e-3 dB), and Q10 follows from that curve."""
+    from hopfcochlea.protocols.single_tone import characterize
+
+    c = Cochlea.paper()
+    ds = characterize(c, 5, criterion_db=-30.0)
+    gain = c.small_signal_gain(ds.freq_hz.values).gain_db.sel(oscillator=5).values
+    np.testing.assert_allclose(ds.tuning_curve_db.values, -30.0 - gain, atol=1e-3)
+    assert ds.attrs["threshold_db"] == pytest.approx(-30.0 - gain.max(), abs=1e-3)
+    assert ds.attrs["q10"] > 1.0
+
+
+def test_io_slopes_against_the_cascade():
+    """The compression slope at CF is the least-squares slope of the exact cascade's 20 log10 |u| over 40-60 dB;
+    an octave below CF the place is nearly linear (slope near 1)."""
+    from hopfcochlea import single_tone_response
+    from hopfcochlea.protocols.single_tone import characterize
+
+    c = Cochlea.paper()
+    ds = characterize(c, 5)
+    lev = np.arange(40.0, 61.0)
+    a = single_tone_response(c, freq_hz=float(c.cf_hz[4]), level_db=lev).amplitude.sel(oscillator=5).values
+    assert ds.attrs["compression_slope_cf"] == pytest.approx(np.polyfit(lev, 20 * np.log10(a), 1)[0], rel=1e-9)
+    assert 0.2 < ds.attrs["compression_slope_cf"] < 0.5 and abs(ds.attrs["compression_slope_octave_below"] - 1) < 0.05
+    with pytest.raises(InputError, match="oscillator"):
+        characterize(c, 11)
