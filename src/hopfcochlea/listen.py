@@ -60,6 +60,13 @@ def interpolator(m: int) -> np.ndarray:
     return np.sinc(x) * np.i0(INTERP_BETA * np.sqrt(r)) / np.i0(INTERP_BETA)
 
 
+def detuning(cf_rad_s: np.ndarray, sample_rate_hz: float, real_input: bool = False) -> np.ndarray:
+    """The largest detuning of an input frequency from each CF, rad/s: the input band is (0, pi fs) for the
+    analytic input, (-pi fs, pi fs) for a real one (the Lawson integrand rotates at the detuning)."""
+    band = np.pi * sample_rate_hz
+    return cf_rad_s + band if real_input else np.maximum(cf_rad_s, band - cf_rad_s)
+
+
 def substeps(cochlea: Cochlea, sample_rate_hz: float, peak_amplitude: float, rtol: float,
              real_input: bool = False) -> int:
     """Steps per sample: ``h Lambda <= c_h(rtol)`` with Lambda from the nonlinear rates at the peak input
@@ -70,11 +77,8 @@ def substeps(cochlea: Cochlea, sample_rate_hz: float, peak_amplitude: float, rto
         drive = peak_amplitude if src < 0 else abs(cochlea.coupling) * np.sqrt(x[src])
         x[j] = max(drive ** (2.0 / 3.0), float(cochlea.mu[j]))
     w = cochlea.cf_rad_s
-    # the fastest non-exact rate: the largest detuning of an input frequency from a CF (the Lawson integrand
-    # rotates at it) plus the nonlinear rate, as in the two-tone engine
-    band = np.pi * sample_rate_hz
-    detune = w + band if real_input else np.maximum(w, band - w)
-    rate = float(np.max(detune + w * (np.abs(cochlea.mu) + 3.0 * x)))
+    # the fastest non-exact rate: the detuning plus the nonlinear rate, as in the two-tone engine
+    rate = float(np.max(detuning(w, sample_rate_hz, real_input) + w * (np.abs(cochlea.mu) + 3.0 * x)))
     return max(1, int(np.ceil(rate / (sample_rate_hz * step_size_constant(rtol)))))
 
 
@@ -133,8 +137,7 @@ class Stream:
         for lev in range(levels):
             W[lev, :, : 2 << lev] = interpolator(1 << lev)
         w = self.cochlea.cf_rad_s
-        band = np.pi * fs
-        detune = w + band if self.input == "real" else np.maximum(w, band - w)
+        detune = detuning(w, fs, self.input == "real")
         E = np.exp(np.outer(0.5 / (fs * (1 << np.arange(levels))), w * (self.cochlea.mu + 1j)))
         taps = hilbert_taps(fs, low) if self.input == "analytic" else np.zeros(1)
         D = (taps.size - 1) // 2
@@ -143,7 +146,7 @@ class Stream:
             steps=0, samples=0, peak=peak, decim=decim,
             x_hist=np.zeros(taps.size - 1), a_hist=np.zeros(2 * INTERP_HALF - 1, complex),
             u=np.zeros(self.cochlea.n, complex), emitted=-(D + INTERP_HALF), block=np.zeros((0, self.cochlea.n)),
-            n_blocks=0, n_in=0, done=False)
+            n_blocks=0, done=False)
 
     @property
     def delay_samples(self) -> int:
@@ -170,7 +173,6 @@ class Stream:
             raise InputError(f"chunk: {int((~np.isfinite(x)).sum())} non-finite sample(s)")
         if x.size == 0:
             return self._dataset(np.zeros((0, self.cochlea.n), complex), max(st["emitted"], 0))
-        st["n_in"] += x.size
         return self._run(x)
 
     def finish(self) -> xr.Dataset:

@@ -31,11 +31,9 @@ def compute(
     _, ds = suppressor_sweep(cochlea, levels_db, ratios, probe_db, probe_oscillator, method, strict, progress)
     j = probe_oscillator
     out = ds.copy()
-    at_j = {"oscillator": j, "drop": True}
-    out["probe_rel_db"] = relative_to_reference(ds.probe_amplitude.sel(**at_j).drop_vars(["mu", "cf_hz", "cf_rad_s"],
-                                                                                         errors="ignore"), ref)
-    out["sup_rel_db"] = relative_to_reference(ds.suppressor_amplitude.sel(**at_j).drop_vars(
-        ["mu", "cf_hz", "cf_rad_s"], errors="ignore"), ref)
+    for var, name in (("probe_amplitude", "probe_rel_db"), ("suppressor_amplitude", "sup_rel_db")):
+        # the probe place's scalar coordinates (mu, CF, ...) would clash with the Dataset's per-oscillator ones
+        out[name] = relative_to_reference(ds[var].sel(oscillator=j).reset_coords(drop=True), ref)
     out.attrs.update(figure="Ouchi & Nakao Fig. 3", probe_oscillator=j, reference_db=ref)
     return out
 
