@@ -35,7 +35,7 @@ from scipy import signal
 from .errors import InputError, NotConvergedError
 from .model import Cochlea
 from .solvers.chain import integrate_sampled
-from .solvers.layered import integrate_layered, layer_width
+from .solvers.layered import LANES, integrate_layered, layer_width, padded_lanes
 from .solvers.time_domain import step_size_constant
 from .units import AMPLITUDE_UNITS, HZ, RAD_S, db_spl_to_amplitude
 from .waveform import Waveform
@@ -194,9 +194,12 @@ class Stream:
         detune = detuning(w, fs, self.input == "real")
         E = np.exp(np.outer(0.5 / (fs * steps), w * (self.cochlea.mu + 1j)))
         analytic = AnalyticFilter(fs, low) if self.input == "analytic" else None
+        layers = layer_width(self.cochlea.feeds)
+        if layers and padded_lanes(self.cochlea.n, layers) > LANES:  # beyond the vectorised kernel's rows
+            layers = 0
         D = 0 if analytic is None else analytic.delay
         self._state.update(
-            fs=fs, m=m, step_counts=steps, layers=layer_width(self.cochlea.feeds), analytic=analytic, D=D, W=W, E=E,
+            fs=fs, m=m, step_counts=steps, layers=layers, analytic=analytic, D=D, W=W, E=E,
             E2=E * E, detune=detune,
             c_h=step_size_constant(self.rtol), steps=0, samples=0, peak=peak, decim=decim,
             a_hist=np.zeros(2 * INTERP_HALF - 1, complex), u=np.zeros(self.cochlea.n, complex),
@@ -259,12 +262,10 @@ class Stream:
         rows = abuf.size - 2 * Q + 1  # positions p with a[p - Q + 1 .. p + Q] available
         out = np.zeros((max(rows, 0), c.n), complex)
         if rows > 0:
-            win = np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(abuf, 2 * Q)[:rows])
-            nxt = abuf[Q : Q + rows]  # a[p + 1]
             used = np.zeros(rows, dtype=np.int64)
-            args = (win, nxt, st["step_counts"], st["W"], st["E"], st["E2"], st["fs"], st["c_h"], st["detune"], out,
-                    used)
-            if st["layers"]:  # interleaved chains (the paper's is one): real arithmetic over each layer
+            args = (abuf, 2 * Q, st["step_counts"], st["W"], st["E"], st["E2"], st["fs"], st["c_h"], st["detune"],
+                    out, used)
+            if st["layers"]:  # interleaved chains (the paper's is one): vectorised over each layer
                 bad = integrate_layered(st["u"], st["layers"], c.cf_rad_s, c.mu, c.coupling, *args)
             else:
                 bad = integrate_sampled(st["u"], c.cf_rad_s, c.mu, c.coupling, c.feeds, *args)

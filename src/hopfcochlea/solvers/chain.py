@@ -81,56 +81,64 @@ def oscillator_rate(x2, drive2, mu, w, detune):
 
 
 @njit(cache=True, nogil=True)
-def plan_sample(rate, fs, c_h, counts, win_r, weights, F):
+def plan_sample(rate, fs, c_h, counts, window, weights, Fr, Fi):
     """The level of a sample whose rate is ``rate`` (the fewest steps ``counts[l]`` with ``h rate <= c_h``, at
-    most the last) and the input at its half steps into ``F`` (band-limited interpolation, tap-major)."""
+    most the last) and the input at its half steps into ``Fr + i Fi`` (band-limited interpolation of ``window``,
+    the input samples around the sample; real arithmetic, so that the loop over the half steps vectorises)."""
     level = 0
     while level < weights.shape[0] - 1 and rate / (fs * counts[level]) > c_h:
         level += 1
-    m = counts[level]
-    for k in range(2 * m):
-        F[k] = 0j
-    for t in range(win_r.size):
-        a = win_r[t]
-        for k in range(2 * m):
-            F[k] += a * weights[level, t, k]
+    m2 = 2 * counts[level]
+    for k in range(m2):
+        Fr[k] = 0.0
+        Fi[k] = 0.0
+    for t in range(window.size):
+        ar, ai = window[t].real, window[t].imag
+        w = weights[level, t]
+        for k in range(m2):
+            Fr[k] += ar * w[k]
+            Fi[k] += ai * w[k]
     return level
 
 
 @njit(cache=True, nogil=True)
-def integrate_sampled(u, cf, mu, kappa, feeds, win, nxt, counts, weights, E_levels, E2_levels, fs, c_h, detune, out,
-                      used):
-    """Integrate the chain (lab frame, in place on ``u``) through ``R = win.shape[0]`` input samples.
+def integrate_sampled(u, cf, mu, kappa, feeds, abuf, n_taps, counts, weights, E_levels, E2_levels, fs, c_h, detune,
+                      out, used):
+    """Integrate the chain (lab frame, in place on ``u``) through ``R = abuf.size - n_taps + 1`` input samples.
 
     Sample r takes ``m = counts[l]`` steps of ``h = 1 / (m fs)``, the smallest of ``counts`` (increasing) with
     ``h Lambda <= c_h`` for the rate at its start, ``Lambda = max_j detune_j + w_j (|mu_j| + 3 X_j)``, ``X_j``
     the larger of ``|u_j|^2`` and ``|F_j|^(2/3)`` (and of mu_j > 0), at most ``counts[-1]`` (the declared peak):
-    the step follows the state, so chunking cannot change it. The input at ``t_r + k h / 2`` is ``win[r] @
-    weights[l][:, k]`` (band-limited interpolation) and ``nxt[r]`` the input at ``t_{r+1}``; ``E_levels[l]`` holds
-    ``exp(w_j (mu_j + i) h / 2)`` and ``E2_levels[l]`` its square. The state at each ``t_r`` goes to ``out[r]``,
-    the steps taken to ``used[r]``. Returns the first sample whose steps made a state non-finite, or -1."""
+    the step follows the state, so chunking cannot change it. Its input samples are ``abuf[r : r + n_taps]``,
+    ``t_r`` being the time of ``abuf[r + n_taps / 2 - 1]``: the input at ``t_r + k h / 2`` is their product with
+    ``weights[l][:, k]`` (band-limited interpolation); ``E_levels[l]`` holds ``exp(w_j (mu_j + i) h / 2)`` and
+    ``E2_levels[l]`` its square. The state at each ``t_r`` goes to ``out[r]``, the steps taken to ``used[r]``.
+    Returns the first sample whose steps made a state non-finite, or -1."""
     N = cf.size
     s1 = np.empty(N, dtype=np.complex128)
     s2 = np.empty(N, dtype=np.complex128)
     s3 = np.empty(N, dtype=np.complex128)
     s4 = np.empty(N, dtype=np.complex128)
-    n_taps = win.shape[1]
-    F = np.empty(weights.shape[2], dtype=np.complex128)
-    for r in range(win.shape[0]):
+    Q = n_taps // 2
+    Fr = np.empty(weights.shape[2])
+    Fi = np.empty(weights.shape[2])
+    for r in range(abuf.size - n_taps + 1):
         out[r, :] = u
-        centre = abs(win[r, n_taps // 2 - 1])  # the input at t_r
+        centre = abs(abuf[r + Q - 1])  # the input at t_r
         rate = 0.0
         for j in range(N):
             drive2 = centre * centre if feeds[j] < 0 else kappa * kappa * abs(u[feeds[j]]) ** 2
             rate = max(rate, oscillator_rate(abs(u[j]) ** 2, drive2, mu[j], cf[j], detune[j]))
-        level = plan_sample(rate, fs, c_h, counts, win[r], weights, F)
+        level = plan_sample(rate, fs, c_h, counts, abuf[r : r + n_taps], weights, Fr, Fi)
         m = counts[level]
         h = 1.0 / (m * fs)
         E = E_levels[level]
         E2 = E2_levels[level]
         for s in range(m):
-            fc = F[2 * s + 2] if s < m - 1 else nxt[r]
-            if not chain_rk4(u, E, E2, h, cf, kappa, feeds, F[2 * s], F[2 * s + 1], fc, s1, s2, s3, s4):
+            fa = complex(Fr[2 * s], Fi[2 * s])
+            fb = complex(Fr[2 * s + 1], Fi[2 * s + 1])
+            fc = complex(Fr[2 * s + 2], Fi[2 * s + 2]) if s < m - 1 else abuf[r + Q]  # the input at t_{r+1}
+            if not chain_rk4(u, E, E2, h, cf, kappa, feeds, fa, fb, fc, s1, s2, s3, s4):
                 return r
         used[r] = m
     return -1
