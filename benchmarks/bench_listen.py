@@ -28,22 +28,31 @@ from hopfcochlea.listen import Stream
 FS = 44100.0
 
 
+#: Seconds of noise through a stream before the timing starts: the output lags the input by the filters' delay
+#: (0.18 s at 44.1 kHz), so a stream's first 0.18 s integrate the filters' fill, cheaper than sound.
+PRIME_S = 0.5
+
+
 def rtf(cochlea: hc.Cochlea, seconds: float, generic: bool = False, repeats: int = 3) -> tuple[float, float]:
     """Seconds of audio per second of compute, the best of ``repeats`` runs (the shared machine only ever slows a
-    run down), and the mean steps per sample. ``generic``: the complex-valued kernel of ``solvers.chain`` even
-    where the cochlea is layered chains (the baseline of ``solvers.layered``)."""
-    w = hc.Waveform.noise(70.0, seconds, FS, seed=0)
+    run down), and the mean steps per sample of the timed part. Each run primes its stream with ``PRIME_S`` of
+    the noise (which also compiles), then times the next ``seconds``. ``generic``: the complex-valued kernel of
+    ``solvers.chain`` even where the cochlea is layered chains (the baseline of ``solvers.layered``)."""
+    w = hc.Waveform.noise(70.0, PRIME_S + seconds, FS, seed=0)
+    n0 = int(PRIME_S * FS)
     peak = float(20 * np.log10(np.abs(w.samples).max() / 1e-4)) + 6.0
-    best = 0.0
+    best, steps = 0.0, 0.0
     for _ in range(repeats):
         s = Stream(cochlea, FS, peak_db=peak, output_rate_hz=1050.0)
         if generic:
             s._state["layers"] = 0
-        s.process(w.samples[:441])  # compile outside the timing
+        s.process(w.samples[:n0])
+        before = s._state["steps"], s._state["samples"]
         t = time.perf_counter()
-        s.process(w.samples)
+        s.process(w.samples[n0:])
         best = max(best, seconds / (time.perf_counter() - t))
-    return best, s.steps_per_sample
+        steps = (s._state["steps"] - before[0]) / (s._state["samples"] - before[1])
+    return best, steps
 
 
 MEMORY = ("import numpy as np, hopfcochlea as hc; from hopfcochlea.listen import Stream;"
@@ -73,7 +82,7 @@ def cli_rss(seconds: float) -> int:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=0.25, help="seconds of audio per measurement")
+    ap.add_argument("--seconds", type=float, default=1.0, help="seconds of audio per measurement")
     opts = ap.parse_args()
     rows, ns, times = [], [], []
     with warnings.catch_warnings():
@@ -89,7 +98,7 @@ def main() -> None:
         r, m = rtf(hc.Cochlea.greenwood(100, chains=10), opts.seconds, generic=True)
         rows.append(("N = 100 (10 chains), the generic complex-valued kernel (baseline, same run)", r, m))
     expo = np.polyfit(np.log(ns[1:]), np.log(times[1:]), 1)[0]
-    print(f"44.1 kHz white noise at 70 dB SPL, {opts.seconds:g} s per measurement\n")
+    print(f"44.1 kHz white noise at 70 dB SPL, {opts.seconds:g} s per measurement after {PRIME_S:g} s\n")
     print("| cochlea | real-time factor | mean steps per sample |\n|---|---|---|")
     for name, r, m in rows:
         print(f"| {name} | {r:.3g}x | {m:.3g} |")

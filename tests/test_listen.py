@@ -183,3 +183,16 @@ def test_layer_width():
     assert layer_width(np.arange(-1, 9)) == 1 and layer_width(interleaved(100, 10)) == 10
     assert layer_width(interleaved(23, 5)) == 5 and layer_width(np.full(4, -1)) == 4
     assert layer_width(_tree().feeds) == 0 and layer_width(np.array([-1, -1, 0, 0])) == 0
+
+
+def test_the_rate_cube_root_bounds_numpy_cbrt_from_above():
+    """The step rule's cube root (``chain.cube_root_above``, Newton from above so that it vectorises) is never
+    below ``numpy.cbrt`` and within 0.1 % of it for 1e-15 <= d <= 1e8."""
+    from hopfcochlea.solvers.chain import cube_root_above
+
+    d = np.concatenate([[0.0], np.geomspace(1e-15, 1e8, 4001)])
+    got = np.array([cube_root_above(x) for x in d])
+    exact = np.cbrt(d)
+    assert np.all(got >= exact * (1 - 1e-15))
+    assert np.all(got[1:] <= exact[1:] * 1.001)
+    assert got[0] < 1e-30

@@ -74,10 +74,23 @@ def integrate_chain(u, cf, mu, kappa, feeds, w_ref, amp, nu, t0, h, n_steps, rec
 
 
 @njit(cache=True, nogil=True, inline="always")
+def cube_root_above(d):
+    """``d^(1/3)`` from above for ``d >= 0`` in arithmetic that vectorises (no libm call): Newton's iteration for
+    ``x^3 = d`` never falls below the root from a start above it, here ``d^(3/8)`` (d > 1) or ``d^(5/16)``
+    (d <= 1), within a factor 2.2 of the root for 1e-15 <= d <= 1e8. Four steps: within 0.1 % there (tested)."""
+    q = np.sqrt(np.sqrt(d))
+    x = max(q * (np.sqrt(q) if d > 1.0 else np.sqrt(np.sqrt(q))), 1e-100)
+    for _ in range(4):
+        x = (2.0 * x + d / (x * x)) * (1.0 / 3.0)
+    return x
+
+
+@njit(cache=True, nogil=True, inline="always")
 def oscillator_rate(x2, drive2, mu, w, detune):
     """The fastest non-exact rate of an oscillator of CF ``w`` with ``|u|^2 = x2`` driven by ``|F|^2 = drive2``:
-    ``detune + w (|mu| + 3 X)``, X the larger of ``|u|^2``, ``|F|^(2/3)`` (the cube root of ``|F|^2``) and mu."""
-    return detune + w * (abs(mu) + 3.0 * max(x2, np.cbrt(drive2), mu))
+    ``detune + w (|mu| + 3 X)``, X the larger of ``|u|^2``, ``|F|^(2/3)`` (the cube root of ``|F|^2``, from
+    above) and mu."""
+    return detune + w * (abs(mu) + 3.0 * max(x2, cube_root_above(drive2), mu))
 
 
 @njit(cache=True, nogil=True)

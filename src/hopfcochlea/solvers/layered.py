@@ -24,8 +24,8 @@ from .chain import oscillator_rate, plan_sample
 LANES = 16392
 #: Doubles in a vector register (AVX2): layers are padded to a multiple of it.
 WIDTH = 4
-_R = tuple(np.uint64(k * LANES) for k in range(8))
-R1, R2, R3, R4, R5, R6, R7 = _R[1:]
+_R = tuple(np.uint64(k * LANES) for k in range(10))
+R1, R2, R3, R4, R5, R6, R7, R8, R9 = _R[1:]
 
 
 def layer_width(feeds: np.ndarray) -> int:
@@ -43,7 +43,7 @@ def padded_lanes(n: int, k: int) -> int:
 
 @njit(cache=True, nogil=True, fastmath={"contract"})
 def _layer_step(S, D, Q, lo, n, h, g):
-    """One Lawson RK4 step of the lanes ``lo .. lo + n`` of ``S`` (rows: Re u, Im u, w, Re E, Im E, Re E2, Im E2),
+    """One Lawson RK4 step of the lanes ``lo .. lo + n`` of ``S`` (rows: Re u, Im u, w, Re E, Im E, Re E2, Im E2, ...),
     driven by ``g`` times the stage states in ``D`` (rows: Re, Im of stages 1-4, lanes 0 .. n); the layer's own
     stage states go to ``Q`` (the same rows), the next layer's drive."""
     hh = 0.5 * h
@@ -85,6 +85,26 @@ def _layer_step(S, D, Q, lo, n, h, g):
         Q[c + R4], Q[c + R5], Q[c + R6], Q[c + R7] = s3r, s3i, s4r, s4i
 
 
+@njit(cache=True, nogil=True, fastmath={"contract"}, error_model="numpy")
+def _rate(S, KP, NP, input2, kappa2):
+    """The sample's rate, ``max_j oscillator_rate`` over the lanes of ``S`` (rows 7, 8: mu, detune; the lanes' rates
+    go to row 9), the first layer driven by ``|F|^2 = input2``, the others by ``kappa2`` times the ``|u|^2`` of the
+    lane ``KP`` before. (error_model "numpy": no zero-division branch, so that the lanes vectorise; the compiler
+    does not vectorise the maximum, which runs over row 9 after.)"""
+    for i in range(KP):
+        j = np.uint64(i)
+        S[j + R9] = oscillator_rate(S[j] * S[j] + S[j + R1] * S[j + R1], input2, S[j + R7], S[j + R2], S[j + R8])
+    for i in range(NP - KP):
+        y = np.uint64(i)
+        j = y + np.uint64(KP)
+        drive2 = kappa2 * (S[y] * S[y] + S[y + R1] * S[y + R1])
+        S[j + R9] = oscillator_rate(S[j] * S[j] + S[j + R1] * S[j + R1], drive2, S[j + R7], S[j + R2], S[j + R8])
+    rate = 0.0
+    for i in range(NP):
+        rate = max(rate, S[np.uint64(i) + R9])
+    return rate
+
+
 @njit(cache=True, nogil=True)
 def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_levels, E2_levels, fs, c_h, detune,
                       out, used):
@@ -98,12 +118,13 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
         lane[j] = (j // K) * KP + j % K
     NP = n_layers * KP
     # rows of LANES lanes, of which the first NP are used (np.empty: the rest is never touched)
-    S = np.empty(7 * LANES)
-    for row in range(7):  # idle lanes: state 0, w = 0, E = E2 = 1
+    S = np.empty(10 * LANES)
+    for row in range(10):  # idle lanes: state 0, w = 0, E = E2 = 1, mu = detune = 0 (rate 0)
         S[row * LANES : row * LANES + NP] = 1.0 if row in (3, 5) else 0.0
     for j in range(N):
         x = lane[j]
         S[x], S[LANES + x], S[2 * LANES + x] = u[j].real, u[j].imag, cf[j]
+        S[7 * LANES + x], S[8 * LANES + x] = mu[j], detune[j]
     Da = np.empty(8 * LANES)
     Db = np.empty(8 * LANES)
     for row in range(8):
@@ -117,16 +138,7 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
         for j in range(N):
             out[r, j] = complex(S[lane[j]], S[LANES + lane[j]])
         centre = abs(abuf[r + Q - 1])  # the input at t_r
-        rate = 0.0
-        for j in range(N):
-            x = lane[j]
-            if j < K:
-                drive2 = centre * centre
-            else:
-                y = x - KP
-                drive2 = kappa * kappa * (S[y] * S[y] + S[LANES + y] * S[LANES + y])
-            rate = max(rate, oscillator_rate(S[x] * S[x] + S[LANES + x] * S[LANES + x], drive2, mu[j], cf[j],
-                                             detune[j]))
+        rate = _rate(S, KP, NP, centre * centre, kappa * kappa)
         level = plan_sample(rate, fs, c_h, counts, abuf[r : r + n_taps], weights, Fr, Fi)
         m = counts[level]
         h = 1.0 / (m * fs)
