@@ -196,3 +196,15 @@ def test_the_rate_cube_root_bounds_numpy_cbrt_from_above():
     assert np.all(got >= exact * (1 - 1e-15))
     assert np.all(got[1:] <= exact[1:] * 1.001)
     assert got[0] < 1e-30
+
+
+def test_the_shift_factor_is_numpy_exp():
+    """The decay ``e^{-w shift h / 2}`` that the sampled-sound kernels multiply into their integrating factors
+    (``chain.exp_decay``, a polynomial so that it vectorises) equals ``numpy.exp`` to 1e-14 on [0, 2] and 2e-13 up
+    to 4 (the step rule keeps its argument below c_h / 2 = 0.2)."""
+    from hopfcochlea.solvers.chain import exp_decay
+
+    x = np.linspace(0.0, 4.0, 4001)
+    got = np.array([exp_decay(v) for v in x])
+    np.testing.assert_allclose(got[x <= 2], np.exp(-x[x <= 2]), rtol=1e-14, atol=0)
+    np.testing.assert_allclose(got, np.exp(-x), rtol=2e-13, atol=0)

@@ -16,10 +16,11 @@ from .time_domain import lawson_rk4
 
 
 @njit(cache=True, nogil=True)
-def chain_rk4(u, E, E2, h, cf, kappa, feeds, fa, fb, fc, s1, s2, s3, s4):
+def chain_rk4(u, E, E2, h, cf, kappa, feeds, fa, fb, fc, s1, s2, s3, s4, shift):
     """One Lawson RK4 step of the whole chain (in place on ``u``), the input at t, t + h/2, t + h being
     ``fa, fb, fc``; oscillator j is driven by ``feeds[j]`` (-1: the input) at each stage through the stage states
-    ``s1..s4`` (work arrays). Returns False if a state became non-finite."""
+    ``s1..s4`` (work arrays), with ``shift[j]`` in the exact linear part (``lawson_rk4``). Returns False if a state
+    became non-finite."""
     finite = True
     for j in range(cf.size):
         src = feeds[j]
@@ -28,7 +29,7 @@ def chain_rk4(u, E, E2, h, cf, kappa, feeds, fa, fb, fc, s1, s2, s3, s4):
         else:
             p1, p2, p3, p4 = kappa * s1[src], kappa * s2[src], kappa * s3[src], kappa * s4[src]
         s1[j] = u[j]
-        u[j], s2[j], s3[j], s4[j] = lawson_rk4(u[j], E[j], E2[j], h, cf[j], p1, p2, p3, p4)
+        u[j], s2[j], s3[j], s4[j] = lawson_rk4(u[j], E[j], E2[j], h, cf[j], p1, p2, p3, p4, shift[j])
         if not np.isfinite(u[j]):
             finite = False
     return finite
@@ -51,6 +52,7 @@ def integrate_chain(u, cf, mu, kappa, feeds, w_ref, amp, nu, t0, h, n_steps, rec
     s2 = np.empty(N, dtype=np.complex128)
     s3 = np.empty(N, dtype=np.complex128)
     s4 = np.empty(N, dtype=np.complex128)
+    shift = np.zeros(N)
     n_rec = out.shape[0]
     rec = 0
     t = t0
@@ -65,7 +67,7 @@ def integrate_chain(u, cf, mu, kappa, feeds, w_ref, amp, nu, t0, h, n_steps, rec
             fa += amp[k] * np.exp(1j * nu[k] * t)
             fb += amp[k] * np.exp(1j * nu[k] * (t + 0.5 * h))
             fc += amp[k] * np.exp(1j * nu[k] * (t + h))
-        if not chain_rk4(u, E, E2, h, cf, kappa, feeds, fa, fb, fc, s1, s2, s3, s4):
+        if not chain_rk4(u, E, E2, h, cf, kappa, feeds, fa, fb, fc, s1, s2, s3, s4, shift):
             return np.nan
         t = t0 + (s + 1) * h
     if record_every > 0 and n_steps % record_every == 0 and rec < n_rec:
@@ -86,11 +88,33 @@ def cube_root_above(d):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def exp_decay(x):
+    """``e^{-x}`` for ``0 <= x <= 4`` (relative error below 1e-14 up to x = 2, 2e-13 up to 4; tested) in
+    arithmetic that vectorises: the
+    Taylor polynomial of degree 10 at x / 16, squared four times."""
+    y = -x * (1.0 / 16.0)
+    p = 1.0 + y * (1.0 + y * (1.0 / 2 + y * (1.0 / 6 + y * (1.0 / 24 + y * (1.0 / 120 + y * (
+        1.0 / 720 + y * (1.0 / 5040 + y * (1.0 / 40320 + y * (1.0 / 362880 + y * (1.0 / 3628800))))))))))
+    p = p * p
+    p = p * p
+    p = p * p
+    return p * p
+
+
+#: The sampled-sound engine moves ``SHIFT |u_j|^2`` (at each sample's start) from the cubic into the exact linear
+#: part: the cubic's Jacobian has the rates ``w (3|u|^2 - s)`` and ``w (|u|^2 - s)``, at most ``w max(s, 3 X - s)``
+#: for ``|u|^2`` in [0, X]; s = 1.5 |u|^2 halves the ``3 w |u|^2`` of the plain scheme (docs/numerics.md Sec. 4.7).
+SHIFT = 1.5
+
+
+@njit(cache=True, nogil=True, inline="always")
 def oscillator_rate(x2, drive2, mu, w, detune):
-    """The fastest non-exact rate of an oscillator of CF ``w`` with ``|u|^2 = x2`` driven by ``|F|^2 = drive2``:
-    ``detune + w (|mu| + 3 X)``, X the larger of ``|u|^2``, ``|F|^(2/3)`` (the cube root of ``|F|^2``, from
-    above) and mu."""
-    return detune + w * (abs(mu) + 3.0 * max(x2, cube_root_above(drive2), mu))
+    """The fastest non-exact rate of an oscillator of CF ``w`` with ``|u|^2 = x2`` driven by ``|F|^2 = drive2``,
+    with ``SHIFT x2`` in its exact linear part: ``detune + w (|mu| + max(s, 3 X - s))``, ``s = SHIFT x2``, X the
+    larger of ``|u|^2``, ``|F|^(2/3)`` (the cube root of ``|F|^2``, from above) and mu."""
+    s = SHIFT * x2
+    X = max(x2, cube_root_above(drive2), mu)
+    return detune + w * (abs(mu) + max(s, 3.0 * X - s))
 
 
 @njit(cache=True, nogil=True)
@@ -115,8 +139,7 @@ def plan_sample(rate, fs, c_h, counts, window, weights, Fr, Fi):
 
 
 @njit(cache=True, nogil=True)
-def integrate_sampled(u, cf, mu, kappa, feeds, abuf, n_taps, counts, weights, E_levels, E2_levels, fs, c_h, detune,
-                      out, used):
+def integrate_sampled(u, cf, mu, kappa, feeds, abuf, n_taps, counts, weights, E_levels, fs, c_h, detune, out, used):
     """Integrate the chain (lab frame, in place on ``u``) through ``R = abuf.size - n_taps + 1`` input samples.
 
     Sample r takes ``m = counts[l]`` steps of ``h = 1 / (m fs)``, the smallest of ``counts`` (increasing) with
@@ -124,8 +147,9 @@ def integrate_sampled(u, cf, mu, kappa, feeds, abuf, n_taps, counts, weights, E_
     the larger of ``|u_j|^2`` and ``|F_j|^(2/3)`` (and of mu_j > 0), at most ``counts[-1]`` (the declared peak):
     the step follows the state, so chunking cannot change it. Its input samples are ``abuf[r : r + n_taps]``,
     ``t_r`` being the time of ``abuf[r + n_taps / 2 - 1]``: the input at ``t_r + k h / 2`` is their product with
-    ``weights[l][:, k]`` (band-limited interpolation); ``E_levels[l]`` holds ``exp(w_j (mu_j + i) h / 2)`` and
-    ``E2_levels[l]`` its square. The state at each ``t_r`` goes to ``out[r]``, the steps taken to ``used[r]``.
+    ``weights[l][:, k]`` (band-limited interpolation); ``E_levels[l]`` holds ``exp(w_j (mu_j + i) h / 2)``, to which
+    each sample adds the shift ``SHIFT |u_j|^2`` of its start (``lawson_rk4``). The state at each ``t_r`` goes to
+    ``out[r]``, the steps taken to ``used[r]``.
     Returns the first sample whose steps made a state non-finite, or -1."""
     N = cf.size
     s1 = np.empty(N, dtype=np.complex128)
@@ -135,23 +159,33 @@ def integrate_sampled(u, cf, mu, kappa, feeds, abuf, n_taps, counts, weights, E_
     Q = n_taps // 2
     Fr = np.empty(weights.shape[2])
     Fi = np.empty(weights.shape[2])
+    shift = np.empty(N)
+    E = np.empty(N, dtype=np.complex128)
+    E2 = np.empty(N, dtype=np.complex128)
     for r in range(abuf.size - n_taps + 1):
         out[r, :] = u
         centre = abs(abuf[r + Q - 1])  # the input at t_r
         rate = 0.0
         for j in range(N):
-            drive2 = centre * centre if feeds[j] < 0 else kappa * kappa * abs(u[feeds[j]]) ** 2
-            rate = max(rate, oscillator_rate(abs(u[j]) ** 2, drive2, mu[j], cf[j], detune[j]))
+            x2 = u[j].real * u[j].real + u[j].imag * u[j].imag
+            if feeds[j] < 0:
+                drive2 = centre * centre
+            else:
+                v = u[feeds[j]]
+                drive2 = kappa * kappa * (v.real * v.real + v.imag * v.imag)
+            shift[j] = SHIFT * x2
+            rate = max(rate, oscillator_rate(x2, drive2, mu[j], cf[j], detune[j]))
         level = plan_sample(rate, fs, c_h, counts, abuf[r : r + n_taps], weights, Fr, Fi)
         m = counts[level]
         h = 1.0 / (m * fs)
-        E = E_levels[level]
-        E2 = E2_levels[level]
+        for j in range(N):  # e^{w (mu + i - shift) h / 2} (w shift h / 2 <= c_h / 2 by the step rule)
+            E[j] = E_levels[level, j] * exp_decay(0.5 * h * cf[j] * shift[j])
+            E2[j] = E[j] * E[j]
         for s in range(m):
             fa = complex(Fr[2 * s], Fi[2 * s])
             fb = complex(Fr[2 * s + 1], Fi[2 * s + 1])
             fc = complex(Fr[2 * s + 2], Fi[2 * s + 2]) if s < m - 1 else abuf[r + Q]  # the input at t_{r+1}
-            if not chain_rk4(u, E, E2, h, cf, kappa, feeds, fa, fb, fc, s1, s2, s3, s4):
+            if not chain_rk4(u, E, E2, h, cf, kappa, feeds, fa, fb, fc, s1, s2, s3, s4, shift):
                 return r
         used[r] = m
     return -1

@@ -17,15 +17,17 @@ from numba import njit
 
 # (numba's cache of this module does not notice a change to these: after editing chain.py, delete the
 # __pycache__/*.nbi files here too; an install replaces every file and so every cache)
-from .chain import oscillator_rate, plan_sample
+from .chain import SHIFT, exp_decay, oscillator_rate, plan_sample
 
 #: Lanes a row holds (a layered cochlea of more padded lanes goes to the generic kernel). A constant, so that the
 #: compiler knows the distance between rows; 8 more than a power of two, so that rows do not share cache sets.
 LANES = 16392
 #: Doubles in a vector register (AVX2): layers are padded to a multiple of it.
 WIDTH = 4
-_R = tuple(np.uint64(k * LANES) for k in range(10))
-R1, R2, R3, R4, R5, R6, R7, R8, R9 = _R[1:]
+#: Rows of the state array: Re u, Im u, w, Re E, Im E, Re E2, Im E2, mu, detune, rate, shift.
+ROWS = 11
+_R = tuple(np.uint64(k * LANES) for k in range(ROWS))
+R1, R2, R3, R4, R5, R6, R7, R8, R9, R10 = _R[1:]
 
 
 def layer_width(feeds: np.ndarray) -> int:
@@ -43,7 +45,7 @@ def padded_lanes(n: int, k: int) -> int:
 
 @njit(cache=True, nogil=True, fastmath={"contract"})
 def _layer_step(S, D, Q, lo, n, h, g):
-    """One Lawson RK4 step of the lanes ``lo .. lo + n`` of ``S`` (rows: Re u, Im u, w, Re E, Im E, Re E2, Im E2, ...),
+    """One Lawson RK4 step of the lanes ``lo .. lo + n`` of ``S`` (rows ``ROWS``; the shift in row 10),
     driven by ``g`` times the stage states in ``D`` (rows: Re, Im of stages 1-4, lanes 0 .. n); the layer's own
     stage states go to ``Q`` (the same rows), the next layer's drive."""
     hh = 0.5 * h
@@ -54,27 +56,28 @@ def _layer_step(S, D, Q, lo, n, h, g):
         wj = S[j + R2]
         a, b = S[j], S[j + R1]
         er, ei, e2r, e2i = S[j + R3], S[j + R4], S[j + R5], S[j + R6]
-        # k1 = w (f1 - |u|^2 u)
-        nn = a * a + b * b
+        sh = S[j + R10]
+        # k1 = w (f1 - (|u|^2 - shift) u)
+        nn = a * a + b * b - sh
         k1r = wj * (g * D[c] - nn * a)
         k1i = wj * (g * D[c + R1] - nn * b)
         # s2 = E (u + h/2 k1)
         tr, ti = a + hh * k1r, b + hh * k1i
         s2r, s2i = er * tr - ei * ti, er * ti + ei * tr
-        nn = s2r * s2r + s2i * s2i
+        nn = s2r * s2r + s2i * s2i - sh
         k2r = wj * (g * D[c + R2] - nn * s2r)
         k2i = wj * (g * D[c + R3] - nn * s2i)
         # s3 = E u + h/2 k2
         eur, eui = er * a - ei * b, er * b + ei * a
         s3r, s3i = eur + hh * k2r, eui + hh * k2i
-        nn = s3r * s3r + s3i * s3i
+        nn = s3r * s3r + s3i * s3i - sh
         k3r = wj * (g * D[c + R4] - nn * s3r)
         k3i = wj * (g * D[c + R5] - nn * s3i)
         # s4 = E2 u + h E k3
         e2ur, e2ui = e2r * a - e2i * b, e2r * b + e2i * a
         s4r = e2ur + h * (er * k3r - ei * k3i)
         s4i = e2ui + h * (er * k3i + ei * k3r)
-        nn = s4r * s4r + s4i * s4i
+        nn = s4r * s4r + s4i * s4i - sh
         k4r = wj * (g * D[c + R6] - nn * s4r)
         k4i = wj * (g * D[c + R7] - nn * s4i)
         # u <- E2 u + h/6 (E2 k1 + 2 E (k2 + k3) + k4)
@@ -86,19 +89,33 @@ def _layer_step(S, D, Q, lo, n, h, g):
 
 
 @njit(cache=True, nogil=True, fastmath={"contract"}, error_model="numpy")
+def _factors(S, er, ei, NP, hh):
+    """Rows 3-6 of ``S``: ``E = (er + i ei) e^{-w shift hh}`` (``hh = h / 2``) and ``E2 = E^2``."""
+    for i in range(NP):
+        j = np.uint64(i)
+        d = exp_decay(hh * S[j + R2] * S[j + R10])
+        a, b = er[i] * d, ei[i] * d
+        S[j + R3], S[j + R4], S[j + R5], S[j + R6] = a, b, a * a - b * b, 2.0 * a * b
+
+
+@njit(cache=True, nogil=True, fastmath={"contract"}, error_model="numpy")
 def _rate(S, KP, NP, input2, kappa2):
-    """The sample's rate, ``max_j oscillator_rate`` over the lanes of ``S`` (rows 7, 8: mu, detune; the lanes' rates
-    go to row 9), the first layer driven by ``|F|^2 = input2``, the others by ``kappa2`` times the ``|u|^2`` of the
-    lane ``KP`` before. (error_model "numpy": no zero-division branch, so that the lanes vectorise; the compiler
-    does not vectorise the maximum, which runs over row 9 after.)"""
+    """The sample's rate, ``max_j oscillator_rate`` over the lanes of ``S`` (rows 7, 8: mu, detune; the lanes'
+    rates go to row 9, their shifts ``SHIFT |u|^2`` to row 10), the first layer driven by ``|F|^2 = input2``, the
+    others by ``kappa2`` times the ``|u|^2`` of the lane ``KP`` before. (error_model "numpy": no zero-division
+    branch, so that the lanes vectorise; the compiler does not vectorise the maximum, which runs over row 9 after.)"""
     for i in range(KP):
         j = np.uint64(i)
-        S[j + R9] = oscillator_rate(S[j] * S[j] + S[j + R1] * S[j + R1], input2, S[j + R7], S[j + R2], S[j + R8])
+        x2 = S[j] * S[j] + S[j + R1] * S[j + R1]
+        S[j + R9] = oscillator_rate(x2, input2, S[j + R7], S[j + R2], S[j + R8])
+        S[j + R10] = SHIFT * x2
     for i in range(NP - KP):
         y = np.uint64(i)
         j = y + np.uint64(KP)
-        drive2 = kappa2 * (S[y] * S[y] + S[y + R1] * S[y + R1])
-        S[j + R9] = oscillator_rate(S[j] * S[j] + S[j + R1] * S[j + R1], drive2, S[j + R7], S[j + R2], S[j + R8])
+        x2 = S[j] * S[j] + S[j + R1] * S[j + R1]
+        S[j + R9] = oscillator_rate(x2, kappa2 * (S[y] * S[y] + S[y + R1] * S[y + R1]), S[j + R7], S[j + R2],
+                                    S[j + R8])
+        S[j + R10] = SHIFT * x2
     rate = 0.0
     for i in range(NP):
         rate = max(rate, S[np.uint64(i) + R9])
@@ -106,8 +123,7 @@ def _rate(S, KP, NP, input2, kappa2):
 
 
 @njit(cache=True, nogil=True)
-def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_levels, E2_levels, fs, c_h, detune,
-                      out, used):
+def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_levels, fs, c_h, detune, out, used):
     """``chain.integrate_sampled`` (same arguments, same steps, same result to round-off) for ``K``
     interleaved chains: oscillator j driven by j - K, the first K by the input."""
     N = cf.size
@@ -118,13 +134,19 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
         lane[j] = (j // K) * KP + j % K
     NP = n_layers * KP
     # rows of LANES lanes, of which the first NP are used (np.empty: the rest is never touched)
-    S = np.empty(10 * LANES)
-    for row in range(10):  # idle lanes: state 0, w = 0, E = E2 = 1, mu = detune = 0 (rate 0)
+    S = np.empty(ROWS * LANES)
+    for row in range(ROWS):  # idle lanes: state 0, w = 0, E = E2 = 1, mu = detune = shift = 0 (rate 0)
         S[row * LANES : row * LANES + NP] = 1.0 if row in (3, 5) else 0.0
     for j in range(N):
         x = lane[j]
         S[x], S[LANES + x], S[2 * LANES + x] = u[j].real, u[j].imag, cf[j]
         S[7 * LANES + x], S[8 * LANES + x] = mu[j], detune[j]
+    # e^{w (mu + i) h / 2} of every level in lane order (idle lanes: 1)
+    EL = np.zeros((E_levels.shape[0], 2, NP))
+    EL[:, 0, :] = 1.0
+    for j in range(N):
+        EL[:, 0, lane[j]] = E_levels[:, j].real
+        EL[:, 1, lane[j]] = E_levels[:, j].imag
     Da = np.empty(8 * LANES)
     Db = np.empty(8 * LANES)
     for row in range(8):
@@ -142,10 +164,7 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
         level = plan_sample(rate, fs, c_h, counts, abuf[r : r + n_taps], weights, Fr, Fi)
         m = counts[level]
         h = 1.0 / (m * fs)
-        for j in range(N):
-            x = lane[j]
-            S[3 * LANES + x], S[4 * LANES + x] = E_levels[level, j].real, E_levels[level, j].imag
-            S[5 * LANES + x], S[6 * LANES + x] = E2_levels[level, j].real, E2_levels[level, j].imag
+        _factors(S, EL[level, 0], EL[level, 1], NP, 0.5 * h)
         for s in range(m):
             far, fai, fbr, fbi = Fr[2 * s], Fi[2 * s], Fr[2 * s + 1], Fi[2 * s + 1]
             if s < m - 1:

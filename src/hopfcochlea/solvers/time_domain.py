@@ -40,22 +40,24 @@ DFT_MAX_K = 256
 
 
 @njit(cache=True, nogil=True)
-def _nl(u, w, forcing):
-    return w * (forcing - (u.real * u.real + u.imag * u.imag) * u)
+def _nl(u, w, forcing, shift):
+    return w * (forcing - (u.real * u.real + u.imag * u.imag - shift) * u)
 
 
 @njit(cache=True, nogil=True)
-def lawson_rk4(u, E, E2, h, w, f1, f2, f3, f4):
+def lawson_rk4(u, E, E2, h, w, f1, f2, f3, f4, shift):
     """One Lawson RK4 step of one oscillator, ``E = e^{L h / 2}``, ``E2 = E^2``, forcings ``f1..f4`` at the four
-    stages (t, t + h/2, t + h/2, t + h). Returns the new state and the stage states 2-4 (the forcing of the
-    next oscillator of the chain at those stages, over kappa). The only place the scheme is written."""
-    k1 = _nl(u, w, f1)
+    stages (t, t + h/2, t + h/2, t + h). ``shift``: a real part ``-w shift`` moved from the cubic into the exact
+    linear part (``L = w (mu + i - shift) - i w_r``, the cubic then ``-w (|u|^2 - shift) u``; 0 here, the sampled-sound
+    engine's ``chain.SHIFT``). Returns the new state and the stage states 2-4 (the forcing of the next oscillator
+    of the chain at those stages, over kappa). The only place the scheme is written."""
+    k1 = _nl(u, w, f1, shift)
     s2 = E * (u + 0.5 * h * k1)
-    k2 = _nl(s2, w, f2)
+    k2 = _nl(s2, w, f2, shift)
     s3 = E * u + 0.5 * h * k2
-    k3 = _nl(s3, w, f3)
+    k3 = _nl(s3, w, f3, shift)
     s4 = E2 * u + h * E * k3
-    k4 = _nl(s4, w, f4)
+    k4 = _nl(s4, w, f4, shift)
     return E2 * u + (h / 6.0) * (E2 * k1 + 2.0 * E * (k2 + k3) + k4), s2, s3, s4
 
 
@@ -89,7 +91,7 @@ def _periods(u, lam, w, tab, M, h, n_periods, samples):
                 if x < xmin:
                     xmin = x
             fb = tab[2 * m + 1]
-            u, _, _, _ = lawson_rk4(u, E, E2, h, w, tab[2 * m], fb, fb, tab[(2 * m + 2) % (2 * M)])
+            u, _, _, _ = lawson_rk4(u, E, E2, h, w, tab[2 * m], fb, fb, tab[(2 * m + 2) % (2 * M)], 0.0)
     return u, xmin
 
 
