@@ -54,8 +54,8 @@ def test_any_chunking_equals_the_one_shot_run():
 
 
 def test_the_layered_kernel_is_the_generic_one():
-    """Interleaved chains go through ``solvers.layered`` (real arithmetic over each layer); the generic
-    complex-valued kernel of ``solvers.chain`` gives the same numbers, step for step."""
+    """Interleaved chains go through ``solvers.layered`` (vectorised over each layer); at one rate for every layer
+    the generic complex-valued kernel of ``solvers.chain`` gives the same numbers, step for step."""
     from hopfcochlea.listen import peak_db
 
     c = Cochlea.greenwood(20, 100.0, 7000.0, chains=4)
@@ -63,6 +63,7 @@ def test_the_layered_kernel_is_the_generic_one():
     fast = Stream(c, FS, peak_db=peak_db(w))
     slow = Stream(c, FS, peak_db=peak_db(w))
     assert fast._state["layers"] == 4
+    fast._state["multirate"] = False
     slow._state["layers"] = 0
     a = np.concatenate([fast.process(w.samples).response.values, fast.finish().response.values])
     b = np.concatenate([slow.process(w.samples).response.values, slow.finish().response.values])
@@ -208,3 +209,26 @@ def test_the_shift_factor_is_numpy_exp():
     got = np.array([exp_decay(v) for v in x])
     np.testing.assert_allclose(got[x <= 2], np.exp(-x[x <= 2]), rtol=1e-14, atol=0)
     np.testing.assert_allclose(got, np.exp(-x), rtol=2e-13, atol=0)
+
+
+def test_slower_apical_layers_keep_the_exact_cascade():
+    """A loud tone through 4 interleaved chains at 44.1 kHz: the basal layers' nonlinear rates need more steps than
+    the apical ones, so the layers from some b on take half the steps (``layered._plan``), fewer in all than one
+    rate for every layer, and every oscillator still settles at the exact single-tone response (1e-4)."""
+    fs = 44100.0
+    c = Cochlea.greenwood(40, 100.0, 16000.0, chains=4)
+    f = float(c.cf_hz[9])
+    w = Waveform.tone(f, 85.0, 0.6, fs, ramp_s=0.01)
+    from hopfcochlea.listen import peak_db
+
+    steps = {}
+    for multirate in (True, False):
+        s = Stream(c, fs, peak_db=peak_db(w))
+        s._state["multirate"] = multirate
+        parts = [s.process(w.samples), s.finish()]
+        env = np.concatenate([p.envelope.values for p in parts])
+        settled = env[-int(0.3 * fs) : -int(0.2 * fs)].mean(axis=0)  # before the Hilbert filter meets the end
+        exact = single_tone_response(c, freq_hz=f, level_db=85.0).amplitude.values
+        np.testing.assert_allclose(settled, exact, rtol=1e-4)
+        steps[multirate] = s.steps_per_sample
+    assert steps[True] < 0.9 * steps[False]

@@ -200,7 +200,7 @@ class Stream:
         D = 0 if analytic is None else analytic.delay
         self._state.update(
             fs=fs, m=m, step_counts=steps, layers=layers, analytic=analytic, D=D, W=W, E=E, detune=detune,
-            c_h=step_size_constant(self.rtol), steps=0, samples=0, peak=peak, decim=decim,
+            multirate=True, c_h=step_size_constant(self.rtol), steps=0, samples=0, peak=peak, decim=decim,
             a_hist=np.zeros(2 * INTERP_HALF - 1, complex), u=np.zeros(self.cochlea.n, complex),
             emitted=-(D + INTERP_HALF), block=np.zeros((0, self.cochlea.n)), n_blocks=0, done=False)
 
@@ -261,13 +261,13 @@ class Stream:
         rows = abuf.size - 2 * Q + 1  # positions p with a[p - Q + 1 .. p + Q] available
         out = np.zeros((max(rows, 0), c.n), complex)
         if rows > 0:
-            used = np.zeros(rows, dtype=np.int64)
+            used = np.zeros(rows)
             args = (abuf, 2 * Q, st["step_counts"], st["W"], st["E"], st["fs"], st["c_h"], st["detune"], out, used)
             if st["layers"]:  # interleaved chains (the paper's is one): vectorised over each layer
-                bad = integrate_layered(st["u"], st["layers"], c.cf_rad_s, c.mu, c.coupling, *args)
+                bad = integrate_layered(st["u"], st["layers"], c.cf_rad_s, c.mu, c.coupling, *args, st["multirate"])
             else:
                 bad = integrate_sampled(st["u"], c.cf_rad_s, c.mu, c.coupling, c.feeds, *args)
-            st["steps"] += int(used.sum())
+            st["steps"] += float(used.sum())
             st["samples"] += rows
             if bad >= 0:
                 t = (st["emitted"] + bad) / st["fs"]

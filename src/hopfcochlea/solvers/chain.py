@@ -118,23 +118,36 @@ def oscillator_rate(x2, drive2, mu, w, detune):
 
 
 @njit(cache=True, nogil=True)
-def plan_sample(rate, fs, c_h, counts, window, weights, Fr, Fi):
-    """The level of a sample whose rate is ``rate`` (the fewest steps ``counts[l]`` with ``h rate <= c_h``, at
-    most the last) and the input at its half steps into ``Fr + i Fi`` (band-limited interpolation of ``window``,
-    the input samples around the sample; real arithmetic, so that the loop over the half steps vectorises)."""
+def step_level(rate, fs, c_h, counts):
+    """The level of a sample whose rate is ``rate``: the fewest steps ``counts[l]`` with ``h rate <= c_h``, at
+    most the last."""
     level = 0
-    while level < weights.shape[0] - 1 and rate / (fs * counts[level]) > c_h:
+    while level < counts.size - 1 and rate / (fs * counts[level]) > c_h:
         level += 1
-    m2 = 2 * counts[level]
+    return level
+
+
+@njit(cache=True, nogil=True)
+def interpolate(m2, window, weights, Fr, Fi):
+    """The input at the ``m2`` half steps of a sample into ``Fr + i Fi``: band-limited interpolation of ``window``,
+    the input samples around it, by ``weights`` (taps x half steps; real arithmetic, so that the loop over the half
+    steps vectorises)."""
     for k in range(m2):
         Fr[k] = 0.0
         Fi[k] = 0.0
     for t in range(window.size):
         ar, ai = window[t].real, window[t].imag
-        w = weights[level, t]
+        w = weights[t]
         for k in range(m2):
             Fr[k] += ar * w[k]
             Fi[k] += ai * w[k]
+
+
+@njit(cache=True, nogil=True)
+def plan_sample(rate, fs, c_h, counts, window, weights, Fr, Fi):
+    """``step_level`` of the sample and the input at its half steps (``interpolate`` by ``weights[level]``)."""
+    level = step_level(rate, fs, c_h, counts)
+    interpolate(2 * counts[level], window, weights[level], Fr, Fi)
     return level
 
 

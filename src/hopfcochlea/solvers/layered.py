@@ -17,7 +17,7 @@ from numba import njit
 
 # (numba's cache of this module does not notice a change to these: after editing chain.py, delete the
 # __pycache__/*.nbi files here too; an install replaces every file and so every cache)
-from .chain import SHIFT, exp_decay, oscillator_rate, plan_sample
+from .chain import SHIFT, exp_decay, interpolate, oscillator_rate, step_level
 
 #: Lanes a row holds (a layered cochlea of more padded lanes goes to the generic kernel). A constant, so that the
 #: compiler knows the distance between rows; 8 more than a power of two, so that rows do not share cache sets.
@@ -89,12 +89,13 @@ def _layer_step(S, D, Q, lo, n, h, g):
 
 
 @njit(cache=True, nogil=True, fastmath={"contract"}, error_model="numpy")
-def _factors(S, er, ei, NP, hh):
-    """Rows 3-6 of ``S``: ``E = (er + i ei) e^{-w shift hh}`` (``hh = h / 2``) and ``E2 = E^2``."""
-    for i in range(NP):
-        j = np.uint64(i)
+def _factors(S, er, ei, lo, hi, hh):
+    """Rows 3-6 of ``S`` at the lanes ``lo .. hi``: ``E = (er + i ei) e^{-w shift hh}`` (``hh = h / 2``) and
+    ``E2 = E^2``."""
+    for i in range(hi - lo):
+        j = np.uint64(lo) + np.uint64(i)
         d = exp_decay(hh * S[j + R2] * S[j + R10])
-        a, b = er[i] * d, ei[i] * d
+        a, b = er[j] * d, ei[j] * d
         S[j + R3], S[j + R4], S[j + R5], S[j + R6] = a, b, a * a - b * b, 2.0 * a * b
 
 
@@ -123,16 +124,50 @@ def _rate(S, KP, NP, input2, kappa2):
 
 
 @njit(cache=True, nogil=True)
-def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_levels, fs, c_h, detune, out, used):
-    """``chain.integrate_sampled`` (same arguments, same steps, same result to round-off) for ``K``
-    interleaved chains: oscillator j driven by j - K, the first K by the input."""
+def _plan(need, fs, c_h, counts, half):
+    """(level, b): the first ``b`` layers take ``counts[level]`` steps of the sample, the others half as many
+    (``b`` = all layers: one rate), at the least cost in layer-steps such that every layer meets ``h rate <= c_h``
+    for its own rate ``need[l]`` (at most the last level, as ``step_level``)."""
+    L = need.size
+    top = 0.0
+    for x in need:
+        top = max(top, x)
+    level = step_level(top, fs, c_h, counts)
+    best, best_b, cost = level, L, float(L * counts[level])
+    lo_need = np.zeros(L + 1)  # the largest need of layers b..L-1
+    for b in range(L - 1, -1, -1):
+        lo_need[b] = max(lo_need[b + 1], need[b])
+    hi_need = 0.0
+    for b in range(1, L):
+        hi_need = max(hi_need, need[b - 1])
+        r = max(hi_need, 2.0 * lo_need[b])
+        lev = step_level(r, fs, c_h, counts)
+        while lev < counts.size and half[lev] < 0:
+            lev += 1
+        if lev == counts.size or r / (fs * counts[lev]) > c_h:
+            continue
+        c = b * counts[lev] + 0.5 * (L - b) * counts[lev]
+        if c < cost:
+            best, best_b, cost = lev, b, c
+    return best, best_b
+
+
+@njit(cache=True, nogil=True)
+def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_levels, fs, c_h, detune, out, used,
+                      multirate):
+    """``chain.integrate_sampled`` (same arguments) for ``K`` interleaved chains: oscillator j driven by j - K, the
+    first K by the input. Without ``multirate`` the same steps and the same result to round-off. With it, each
+    sample's basal layers take ``m`` steps and the layers from ``b`` on ``m / 2`` (``_plan``): a layer at half the
+    rate is driven at its stages t, t + 2h/2, t + 2h by the states of the layer before at its step boundaries (the
+    chain is feed-forward, so that layer's input is a known function of time, sampled to 4th order). ``used[r]``
+    is the sample's steps averaged over the layers."""
     N = cf.size
     KP = -(-K // WIDTH) * WIDTH  # lanes of a layer
-    n_layers = (N + K - 1) // K
+    L = (N + K - 1) // K
     lane = np.empty(N, dtype=np.int64)
     for j in range(N):
         lane[j] = (j // K) * KP + j % K
-    NP = n_layers * KP
+    NP = L * KP
     # rows of LANES lanes, of which the first NP are used (np.empty: the rest is never touched)
     S = np.empty(ROWS * LANES)
     for row in range(ROWS):  # idle lanes: state 0, w = 0, E = E2 = 1, mu = detune = shift = 0 (rate 0)
@@ -147,11 +182,16 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
     for j in range(N):
         EL[:, 0, lane[j]] = E_levels[:, j].real
         EL[:, 1, lane[j]] = E_levels[:, j].imag
-    Da = np.empty(8 * LANES)
-    Db = np.empty(8 * LANES)
+    half = np.full(counts.size, -1)  # the level of half the steps, where there is one
+    for lev in range(counts.size):
+        for k in range(lev):
+            if counts[lev] % 2 == 0 and counts[k] * 2 == counts[lev]:
+                half[lev] = k
+    Da, Db, Dl = np.empty(8 * LANES), np.empty(8 * LANES), np.empty(8 * LANES)
     for row in range(8):
-        Da[row * LANES : row * LANES + KP] = 0.0
-        Db[row * LANES : row * LANES + KP] = 0.0
+        for buf in (Da, Db, Dl):
+            buf[row * LANES : row * LANES + KP] = 0.0
+    need = np.zeros(L)
     Q = n_taps // 2
     Fr = np.empty(weights.shape[2])
     Fi = np.empty(weights.shape[2])
@@ -160,11 +200,21 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
         for j in range(N):
             out[r, j] = complex(S[lane[j]], S[LANES + lane[j]])
         centre = abs(abuf[r + Q - 1])  # the input at t_r
-        rate = _rate(S, KP, NP, centre * centre, kappa * kappa)
-        level = plan_sample(rate, fs, c_h, counts, abuf[r : r + n_taps], weights, Fr, Fi)
+        top = _rate(S, KP, NP, centre * centre, kappa * kappa)
+        if multirate:
+            for layer in range(L):
+                need[layer] = 0.0
+                for c in range(layer * KP, (layer + 1) * KP):
+                    need[layer] = max(need[layer], S[9 * LANES + c])
+            level, b = _plan(need, fs, c_h, counts, half)
+        else:
+            level, b = step_level(top, fs, c_h, counts), L
         m = counts[level]
         h = 1.0 / (m * fs)
-        _factors(S, EL[level, 0], EL[level, 1], NP, 0.5 * h)
+        interpolate(2 * m, abuf[r : r + n_taps], weights[level], Fr, Fi)
+        _factors(S, EL[level, 0], EL[level, 1], 0, b * KP, 0.5 * h)
+        if b < L:
+            _factors(S, EL[half[level], 0], EL[half[level], 1], b * KP, NP, h)
         for s in range(m):
             far, fai, fbr, fbi = Fr[2 * s], Fi[2 * s], Fr[2 * s + 1], Fi[2 * s + 1]
             if s < m - 1:
@@ -176,16 +226,30 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
                 Da[4 * LANES + c], Da[5 * LANES + c], Da[6 * LANES + c], Da[7 * LANES + c] = fbr, fbi, fcr, fci
             g = 1.0
             d, q = Da, Db
-            for layer in range(n_layers):
+            for layer in range(b):
                 _layer_step(S, d, q, layer * KP, KP, h, g)
                 d, q = q, d
                 g = kappa
+            if b < L:  # d: the stage states of layer b - 1; its state at t, t + h, t + 2h drive the slower layers
+                last = (b - 1) * KP
+                if s % 2 == 0:
+                    for c in range(KP):
+                        Dl[c], Dl[LANES + c] = d[c], d[LANES + c]
+                else:
+                    for c in range(KP):
+                        Dl[2 * LANES + c], Dl[3 * LANES + c] = d[c], d[LANES + c]
+                        Dl[4 * LANES + c], Dl[5 * LANES + c] = d[c], d[LANES + c]
+                        Dl[6 * LANES + c], Dl[7 * LANES + c] = S[last + c], S[LANES + last + c]
+                    dd, qq = Dl, q
+                    for layer in range(b, L):
+                        _layer_step(S, dd, qq, layer * KP, KP, 2.0 * h, kappa)
+                        dd, qq = qq, dd
         for j in range(N):
             if not (np.isfinite(S[lane[j]]) and np.isfinite(S[LANES + lane[j]])):
                 bad = r
         if bad >= 0:
             break
-        used[r] = m
+        used[r] = (b * m + 0.5 * (L - b) * m) / L
     for j in range(N):
         u[j] = complex(S[lane[j]], S[LANES + lane[j]])
     return bad
