@@ -1,13 +1,13 @@
 """Speed and memory of ``hopfcochlea.run`` / ``Stream`` on sounds (run by hand).
 
-    python benchmarks/bench_listen.py [--seconds 0.25]
+    python benchmarks/bench_listen.py [--seconds 1.0]
 
-Real-time factor (seconds of audio per second of compute, one process, best of 3) on 44.1 kHz white noise at 70 dB
-SPL for the paper chain (N = 10) and Greenwood cochleae of N = 100, 300, 1000 channels as N/10 interleaved
-chains, the scaling exponent in N, the saturated single 100-section chain as a stress figure, the generic kernel
-on the 100-channel cochlea as the same run's baseline, and the peak memory of a 10x
-longer input with decimated output (fresh processes): through ``Stream`` and through ``hopfcochlea listen`` on a
-WAV file, writing the netCDF file and the cochleagram.
+Real-time factor (seconds of audio per second of compute, one process, best of 3; each stream primed with 0.5 s of
+the noise before the timing) on 44.1 kHz white noise at 70 dB SPL for the paper chain (N = 10) and Greenwood
+cochleae of N = 100, 300, 1000 channels as N/10 interleaved chains, the scaling exponent in N, the saturated single
+100-section chain as a stress figure, the generic kernel on the 100-channel cochlea as the same run's baseline, and
+the peak memory of a 10x longer input with decimated output (fresh processes): through ``Stream`` and through
+``hopfcochlea listen`` on a WAV file, writing the netCDF file and the cochleagram.
 """
 
 from __future__ import annotations

@@ -58,7 +58,7 @@ def test_the_layered_kernel_is_the_generic_one():
     the generic complex-valued kernel of ``solvers.chain`` gives the same numbers, step for step."""
     from hopfcochlea.listen import peak_db
 
-    c = Cochlea.greenwood(20, 100.0, 7000.0, chains=4)
+    c = Cochlea.greenwood(22, 100.0, 7000.0, chains=4)  # a partial last layer
     w = Waveform.noise(75.0, 0.08, FS, seed=3) + Waveform.click(90.0, 0.08, FS, delay_s=0.03)
     fast = Stream(c, FS, peak_db=peak_db(w))
     slow = Stream(c, FS, peak_db=peak_db(w))
@@ -232,3 +232,57 @@ def test_slower_apical_layers_keep_the_exact_cascade():
         np.testing.assert_allclose(settled, exact, rtol=1e-4)
         steps[multirate] = s.steps_per_sample
     assert steps[True] < 0.9 * steps[False]
+
+
+def _loud(fs: float) -> tuple[Cochlea, Waveform]:
+    """4 chains at 44.1 kHz under loud noise and a click: the basal layers' rates outgrow the apical ones'."""
+    c = Cochlea.greenwood(40, 100.0, 16000.0, chains=4)
+    return c, Waveform.noise(80.0, 0.12, fs, seed=5) + Waveform.click(95.0, 0.12, fs, delay_s=0.06)
+
+
+def test_slower_apical_layers_follow_the_fine_step_response():
+    """With apical layers at half the steps, the complex response to loud noise and a click stays within 1e-3 of
+    each oscillator's RMS of the one-rate engine at rtol = 1e-9 (2.5e-4 measured, at the click) and no further from
+    it than the one-rate engine at the same rtol (a drive one step late in the slower layers is off by ~30 %): the
+    timing of their drive, not only the envelope."""
+    from hopfcochlea.listen import peak_db
+
+    fs = 44100.0
+    c, w = _loud(fs)
+    runs = {}
+    for multirate, rtol in ((True, 1e-4), (False, 1e-4), (False, 1e-9)):
+        s = Stream(c, fs, peak_db=peak_db(w), rtol=rtol)
+        s._state["multirate"] = multirate
+        runs[multirate, rtol] = (np.concatenate([s.process(w.samples).response.values,
+                                                 s.finish().response.values]), s.steps_per_sample)
+    z, steps = runs[True, 1e-4]
+    ref = runs[False, 1e-9][0]
+    assert steps < 0.9 * runs[False, 1e-4][1]  # the slower layers were used
+    rms = np.sqrt(np.mean(np.abs(ref) ** 2, axis=0))
+    err = np.max(np.abs(z - ref), axis=0)
+    assert np.all(err <= 1e-3 * rms)
+    assert np.all(err <= 1.5 * np.max(np.abs(runs[False, 1e-4][0] - ref), axis=0) + 1e-6 * rms)
+
+
+def test_any_chunking_equals_the_one_shot_run_with_slower_layers():
+    from hopfcochlea.listen import peak_db
+
+    fs = 44100.0
+    c, w = _loud(fs)
+    out = []
+    for sizes in ([w.n_samples], [1, 1, 2, *np.random.default_rng(1).integers(1, 400, 200)]):
+        s = Stream(c, fs, peak_db=peak_db(w))
+        s._state["multirate"] = True
+        parts, start = [], 0
+        for n in sizes:
+            if start >= w.n_samples:
+                break
+            parts.append(s.process(w.samples[start : start + n]))
+            start += n
+        if start < w.n_samples:
+            parts.append(s.process(w.samples[start:]))
+        parts.append(s.finish())
+        out.append((np.concatenate([p.response.values for p in parts]), s.steps_per_sample))
+    (one, steps_one), (chunked, steps_chunked) = out
+    assert steps_one == steps_chunked and steps_one % 1 != 0  # the same plan, with slower layers in it
+    np.testing.assert_allclose(chunked, one, rtol=0, atol=1e-12 * np.abs(one).max())

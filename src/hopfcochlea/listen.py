@@ -9,11 +9,13 @@ Between samples the input is interpolated band-limited (Kaiser-windowed sinc, 2Q
 to 0.465 fs) at the half steps of the integrator; this adds a delay of Q samples, also compensated.
 
 Integration. Lawson RK4 in the lab frame (``solvers.layered`` for interleaved chains, else
-``solvers.chain.integrate_sampled``): ``w_j (mu_j + i)`` is exact, so
-the step is set by the model and the input, not by the sample rate: each sample takes ``m = 1, 2, 3, ...`` steps,
-the fewest with ``h Lambda <= c_h`` for the rate at its start, Lambda the largest detuning of an input frequency
-in (0, pi fs) from a CF plus the nonlinear rate ``w_j (|mu_j| + 3 X_j)``, X_j the larger of ``|u_j|^2`` and
-``|F_j|^(2/3)``; at most the bound for the declared peak level (``|u_j|^3 <= |F_j|`` along the chain).
+``solvers.chain.integrate_sampled``): ``w_j (mu_j + i - s_j)`` is exact, ``s_j = 1.5 |u_j|^2`` at each sample's
+start (``chain.SHIFT``: the cubic's stiffness at most half once |u_j|^2 is steady), so the step is set by the
+model and the input, not by the sample rate: each sample takes ``m = 1, 2, 3, ...`` steps, the fewest with
+``h Lambda <= c_h`` for the rate at its start, Lambda the largest detuning of an input frequency in (0, pi fs) from
+a CF plus the nonlinear rate ``w_j (|mu_j| + max(s_j, 3 X_j - s_j))``, X_j the larger of ``|u_j|^2`` and
+``|F_j|^(2/3)``; at most the bound for the declared peak level (``|u_j|^3 <= |F_j|`` along the chain). Layered
+chains may give their apical layers half the steps of the basal ones (docs/numerics.md Sec. 4.7).
 ``Stream.process`` carries every state (filter histories, interpolator, integrator, decimation), so any chunking
 equals the one-shot run to round-off, and memory does not grow with the length of the sound.
 
@@ -35,7 +37,7 @@ from scipy import signal
 from .errors import InputError, NotConvergedError
 from .model import Cochlea
 from .solvers.chain import integrate_sampled
-from .solvers.layered import LANES, integrate_layered, layer_width, padded_lanes
+from .solvers.layered import LANES, MULTIRATE_LANES, integrate_layered, layer_width, padded_lanes
 from .solvers.time_domain import step_size_constant
 from .units import AMPLITUDE_UNITS, HZ, RAD_S, db_spl_to_amplitude
 from .waveform import Waveform
@@ -195,12 +197,14 @@ class Stream:
         E = np.exp(np.outer(0.5 / (fs * steps), w * (self.cochlea.mu + 1j)))
         analytic = AnalyticFilter(fs, low) if self.input == "analytic" else None
         layers = layer_width(self.cochlea.feeds)
-        if layers and padded_lanes(self.cochlea.n, layers) > LANES:  # beyond the vectorised kernel's rows
-            layers = 0
+        lanes = padded_lanes(self.cochlea.n, layers) if layers else 0
+        if lanes > LANES:  # beyond the vectorised kernel's rows
+            layers = lanes = 0
         D = 0 if analytic is None else analytic.delay
         self._state.update(
             fs=fs, m=m, step_counts=steps, layers=layers, analytic=analytic, D=D, W=W, E=E, detune=detune,
-            multirate=True, c_h=step_size_constant(self.rtol), steps=0, samples=0, peak=peak, decim=decim,
+            multirate=lanes >= MULTIRATE_LANES, step_unit=1, c_h=step_size_constant(self.rtol), steps=0, samples=0,
+            peak=peak, decim=decim,
             a_hist=np.zeros(2 * INTERP_HALF - 1, complex), u=np.zeros(self.cochlea.n, complex),
             emitted=-(D + INTERP_HALF), block=np.zeros((0, self.cochlea.n)), n_blocks=0, done=False)
 
@@ -211,9 +215,10 @@ class Stream:
 
     @property
     def steps_per_sample(self) -> float:
-        """Mean steps per input sample so far (each sample takes ``step_counts`` steps, by the state's rates)."""
+        """Mean steps per input sample so far (each sample takes ``step_counts`` steps, by the state's rates;
+        averaged over the layers where apical layers take half as many)."""
         st = self._state
-        return st["steps"] / st["samples"] if st["samples"] else 0.0
+        return st["steps"] / (st["step_unit"] * st["samples"]) if st["samples"] else 0.0
 
     @property
     def decimation(self) -> int:
@@ -261,13 +266,15 @@ class Stream:
         rows = abuf.size - 2 * Q + 1  # positions p with a[p - Q + 1 .. p + Q] available
         out = np.zeros((max(rows, 0), c.n), complex)
         if rows > 0:
-            used = np.zeros(rows)
+            used = np.zeros(rows, dtype=np.int64)
             args = (abuf, 2 * Q, st["step_counts"], st["W"], st["E"], st["fs"], st["c_h"], st["detune"], out, used)
             if st["layers"]:  # interleaved chains (the paper's is one): vectorised over each layer
+                # steps summed over the layers in half steps (integers: the same sum in any chunking)
+                st["step_unit"] = 2 * -(-c.n // st["layers"])
                 bad = integrate_layered(st["u"], st["layers"], c.cf_rad_s, c.mu, c.coupling, *args, st["multirate"])
             else:
                 bad = integrate_sampled(st["u"], c.cf_rad_s, c.mu, c.coupling, c.feeds, *args)
-            st["steps"] += float(used.sum())
+            st["steps"] += int(used.sum())
             st["samples"] += rows
             if bad >= 0:
                 t = (st["emitted"] + bad) / st["fs"]

@@ -103,7 +103,8 @@ def exp_decay(x):
 
 #: The sampled-sound engine moves ``SHIFT |u_j|^2`` (at each sample's start) from the cubic into the exact linear
 #: part: the cubic's Jacobian has the rates ``w (3|u|^2 - s)`` and ``w (|u|^2 - s)``, at most ``w max(s, 3 X - s)``
-#: for ``|u|^2`` in [0, X]; s = 1.5 |u|^2 halves the ``3 w |u|^2`` of the plain scheme (docs/numerics.md Sec. 4.7).
+#: for ``|u|^2`` in [0, X]; s = 1.5 |u|^2 makes that 1.5 w X instead of 3 w X once |u|^2 has reached X (at an
+#: onset, u ~ 0 under a loud input, it stays 3 w X) (docs/numerics.md Sec. 4.7).
 SHIFT = 1.5
 
 
@@ -156,8 +157,9 @@ def integrate_sampled(u, cf, mu, kappa, feeds, abuf, n_taps, counts, weights, E_
     """Integrate the chain (lab frame, in place on ``u``) through ``R = abuf.size - n_taps + 1`` input samples.
 
     Sample r takes ``m = counts[l]`` steps of ``h = 1 / (m fs)``, the smallest of ``counts`` (increasing) with
-    ``h Lambda <= c_h`` for the rate at its start, ``Lambda = max_j detune_j + w_j (|mu_j| + 3 X_j)``, ``X_j``
-    the larger of ``|u_j|^2`` and ``|F_j|^(2/3)`` (and of mu_j > 0), at most ``counts[-1]`` (the declared peak):
+    ``h Lambda <= c_h`` for the rate at its start, ``Lambda = max_j oscillator_rate`` =
+    ``detune_j + w_j (|mu_j| + max(s_j, 3 X_j - s_j))``, ``s_j = SHIFT |u_j|^2``, ``X_j`` the larger of ``|u_j|^2``
+    and ``|F_j|^(2/3)`` (and of mu_j > 0), at most ``counts[-1]`` (the declared peak):
     the step follows the state, so chunking cannot change it. Its input samples are ``abuf[r : r + n_taps]``,
     ``t_r`` being the time of ``abuf[r + n_taps / 2 - 1]``: the input at ``t_r + k h / 2`` is their product with
     ``weights[l][:, k]`` (band-limited interpolation); ``E_levels[l]`` holds ``exp(w_j (mu_j + i) h / 2)``, to which

@@ -6,8 +6,10 @@ by the stage states of the layer before it. The step is written in real arithmet
 quantity in a row of a flat array whose row stride ``LANES`` is a compile-time constant and whose indices are
 unsigned: the compiler can then prove the rows disjoint and vectorises the loop over a layer (AVX2, 4 doubles).
 Layers are padded to a multiple of ``WIDTH`` lanes with idle oscillators (w = 0, E = 1: they stay at 0), so the
-whole layer runs in vector instructions. The scheme is ``time_domain.lawson_rk4``'s, term for term;
-``solvers.chain.integrate_sampled`` handles any other ``feeds`` (a test checks the two agree to 1e-12).
+whole layer runs in vector instructions. The scheme is ``time_domain.lawson_rk4``'s, term for term (with the
+shift ``chain.SHIFT``); each sample may give the apical layers half the steps of the basal ones (``_plan``).
+``solvers.chain.integrate_sampled`` handles any other ``feeds`` (a test checks the two agree to 1e-12 at one
+rate).
 """
 
 from __future__ import annotations
@@ -22,8 +24,12 @@ from .chain import SHIFT, exp_decay, interpolate, oscillator_rate, step_level
 #: Lanes a row holds (a layered cochlea of more padded lanes goes to the generic kernel). A constant, so that the
 #: compiler knows the distance between rows; 8 more than a power of two, so that rows do not share cache sets.
 LANES = 16392
-#: Doubles in a vector register (AVX2): layers are padded to a multiple of it.
+#: Doubles in a vector register (AVX2, which LLVM prefers also where AVX-512 exists): layers are padded to a
+#: multiple of it.
 WIDTH = 4
+#: Padded lanes from which ``Stream`` lets apical layers take half the steps: below, planning each sample costs
+#: more than it saves (measured: the paper chain, 40 lanes, ran 5 % slower; a single 100-section chain 21 % faster).
+MULTIRATE_LANES = 64
 #: Rows of the state array: Re u, Im u, w, Re E, Im E, Re E2, Im E2, mu, detune, rate, shift.
 ROWS = 11
 _R = tuple(np.uint64(k * LANES) for k in range(ROWS))
@@ -123,18 +129,26 @@ def _rate(S, KP, NP, input2, kappa2):
     return rate
 
 
+#: The plan's cost model, in lane-steps (one oscillator's RK4 step, ~3.5 ns vectorised): a layer's step costs its
+#: lanes plus ``LAYER_COST``, every step of a sample ``STEP_COST`` besides (interpolating the input at its half
+#: steps, the first layer's drive, the calls). Measured: with layer-steps alone the paper chain ran 10 % slower.
+LAYER_COST, STEP_COST = 2.0, 40.0
+
+
 @njit(cache=True, nogil=True)
-def _plan(need, fs, c_h, counts, half):
+def _plan(need, KP, fs, c_h, counts, half, lo_need):
     """(level, b): the first ``b`` layers take ``counts[level]`` steps of the sample, the others half as many
-    (``b`` = all layers: one rate), at the least cost in layer-steps such that every layer meets ``h rate <= c_h``
-    for its own rate ``need[l]`` (at most the last level, as ``step_level``)."""
+    (``b`` = all layers: one rate), at the least cost (``STEP_COST``, ``LAYER_COST``) such that every layer meets
+    ``h rate <= c_h`` for its own rate ``need[l]`` (at most the last level, as ``step_level``). ``lo_need``: work
+    array of L + 1."""
     L = need.size
     top = 0.0
     for x in need:
         top = max(top, x)
     level = step_level(top, fs, c_h, counts)
-    best, best_b, cost = level, L, float(L * counts[level])
-    lo_need = np.zeros(L + 1)  # the largest need of layers b..L-1
+    per_layer = KP + LAYER_COST
+    best, best_b, cost = level, L, counts[level] * (STEP_COST + L * per_layer)
+    lo_need[L] = 0.0  # the largest need of layers b..L-1
     for b in range(L - 1, -1, -1):
         lo_need[b] = max(lo_need[b + 1], need[b])
     hi_need = 0.0
@@ -146,7 +160,7 @@ def _plan(need, fs, c_h, counts, half):
             lev += 1
         if lev == counts.size or r / (fs * counts[lev]) > c_h:
             continue
-        c = b * counts[lev] + 0.5 * (L - b) * counts[lev]
+        c = counts[lev] * (STEP_COST + (b + 0.5 * (L - b)) * per_layer)
         if c < cost:
             best, best_b, cost = lev, b, c
     return best, best_b
@@ -160,10 +174,13 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
     sample's basal layers take ``m`` steps and the layers from ``b`` on ``m / 2`` (``_plan``): a layer at half the
     rate is driven at its stages t, t + 2h/2, t + 2h by the states of the layer before at its step boundaries (the
     chain is feed-forward, so that layer's input is a known function of time, sampled to 4th order). ``used[r]``
-    is the sample's steps averaged over the layers."""
+    is the sample's steps summed over the layers, counted in half steps (``2 b m + (L - b) m``), so that the sum over
+    any chunking is exact."""
     N = cf.size
     KP = -(-K // WIDTH) * WIDTH  # lanes of a layer
     L = (N + K - 1) // K
+    if L * KP > LANES:  # the rows would overlap (numba does not check bounds)
+        raise ValueError("integrate_layered: more padded lanes than LANES; use chain.integrate_sampled")
     lane = np.empty(N, dtype=np.int64)
     for j in range(N):
         lane[j] = (j // K) * KP + j % K
@@ -191,22 +208,22 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
     for row in range(8):
         for buf in (Da, Db, Dl):
             buf[row * LANES : row * LANES + KP] = 0.0
-    need = np.zeros(L)
-    Q = n_taps // 2
+    need, lo_need = np.zeros(L), np.zeros(L + 1)
+    half_taps = n_taps // 2
     Fr = np.empty(weights.shape[2])
     Fi = np.empty(weights.shape[2])
     bad = -1
     for r in range(abuf.size - n_taps + 1):
         for j in range(N):
             out[r, j] = complex(S[lane[j]], S[LANES + lane[j]])
-        centre = abs(abuf[r + Q - 1])  # the input at t_r
+        centre = abs(abuf[r + half_taps - 1])  # the input at t_r
         top = _rate(S, KP, NP, centre * centre, kappa * kappa)
         if multirate:
             for layer in range(L):
                 need[layer] = 0.0
                 for c in range(layer * KP, (layer + 1) * KP):
                     need[layer] = max(need[layer], S[9 * LANES + c])
-            level, b = _plan(need, fs, c_h, counts, half)
+            level, b = _plan(need, KP, fs, c_h, counts, half, lo_need)
         else:
             level, b = step_level(top, fs, c_h, counts), L
         m = counts[level]
@@ -220,7 +237,7 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
             if s < m - 1:
                 fcr, fci = Fr[2 * s + 2], Fi[2 * s + 2]
             else:  # the input at t_{r+1}
-                fcr, fci = abuf[r + Q].real, abuf[r + Q].imag
+                fcr, fci = abuf[r + half_taps].real, abuf[r + half_taps].imag
             for c in range(KP):  # the first layer's drive: the input at the four stages
                 Da[c], Da[LANES + c], Da[2 * LANES + c], Da[3 * LANES + c] = far, fai, fbr, fbi
                 Da[4 * LANES + c], Da[5 * LANES + c], Da[6 * LANES + c], Da[7 * LANES + c] = fbr, fbi, fcr, fci
@@ -249,10 +266,10 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
                 bad = r
         if bad >= 0:
             break
-        used[r] = (b * m + 0.5 * (L - b) * m) / L
+        used[r] = 2 * b * m + (L - b) * m
     for j in range(N):
         u[j] = complex(S[lane[j]], S[LANES + lane[j]])
     return bad
 
 
-__all__ = ["LANES", "WIDTH", "integrate_layered", "layer_width", "padded_lanes"]
+__all__ = ["LANES", "MULTIRATE_LANES", "WIDTH", "integrate_layered", "layer_width", "padded_lanes"]

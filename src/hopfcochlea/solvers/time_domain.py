@@ -48,9 +48,10 @@ def _nl(u, w, forcing, shift):
 def lawson_rk4(u, E, E2, h, w, f1, f2, f3, f4, shift):
     """One Lawson RK4 step of one oscillator, ``E = e^{L h / 2}``, ``E2 = E^2``, forcings ``f1..f4`` at the four
     stages (t, t + h/2, t + h/2, t + h). ``shift``: a real part ``-w shift`` moved from the cubic into the exact
-    linear part (``L = w (mu + i - shift) - i w_r``, the cubic then ``-w (|u|^2 - shift) u``; 0 here, the sampled-sound
-    engine's ``chain.SHIFT``). Returns the new state and the stage states 2-4 (the forcing of the next oscillator
-    of the chain at those stages, over kappa). The only place the scheme is written."""
+    linear part (``L = w (mu + i - shift) - i w_r``, the cubic then ``-w (|u|^2 - shift) u``): 0 in the two-tone
+    engine here, ``chain.SHIFT |u|^2`` at each sample's start in the sampled-sound engine. Returns the new state
+    and the stage states 2-4 (the forcing of the next oscillator of the chain at those stages, over kappa). The
+    only place the scheme is written."""
     k1 = _nl(u, w, f1, shift)
     s2 = E * (u + 0.5 * h * k1)
     k2 = _nl(s2, w, f2, shift)
