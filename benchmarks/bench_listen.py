@@ -51,7 +51,7 @@ def rtf(cochlea: hc.Cochlea, seconds: float, generic: bool = False, repeats: int
         t = time.perf_counter()
         s.process(w.samples[n0:])
         best = max(best, seconds / (time.perf_counter() - t))
-        steps = (s._state["steps"] - before[0]) / (s._state["samples"] - before[1])
+        steps = (s._state["steps"] - before[0]) / (s._state["step_unit"] * (s._state["samples"] - before[1]))
     return best, steps
 
 
