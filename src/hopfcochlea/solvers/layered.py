@@ -15,7 +15,7 @@ rate).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import literally, njit
 
 # (numba's cache of this module does not notice a change to these: after editing chain.py, delete the
 # __pycache__/*.nbi files here too; an install replaces every file and so every cache)
@@ -50,48 +50,55 @@ def padded_lanes(n: int, k: int) -> int:
 
 
 @njit(cache=True, nogil=True, fastmath={"contract"})
-def _layer_step(S, D, Q, lo, n, h, g):
+def _layer_step(S, X, lo, n, h, g, din, qout):
     """One Lawson RK4 step of the lanes ``lo .. lo + n`` of ``S`` (rows ``ROWS``; the shift in row 10),
-    driven by ``g`` times the stage states in ``D`` (rows: Re, Im of stages 1-4, lanes 0 .. n); the layer's own
-    stage states go to ``Q`` (the same rows), the next layer's drive."""
+    driven by ``g`` times the stage states in the rows ``din .. din + 8`` of ``X`` (Re, Im of stages 1-4, lanes
+    0 .. n); the layer's own stage states go to the rows ``qout .. qout + 8``, the next layer's drive. ``din`` and
+    ``qout`` are compile-time constants (``literally``: a variant for each pair), so that two arrays, not three,
+    need the compiler's run-time overlap check before each layer (measured: 13 % off a 12-lane layer's step)."""
+    literally(din)
+    literally(qout)
+    d0 = np.uint64(din * LANES)
+    q0 = np.uint64(qout * LANES)
     hh = 0.5 * h
     h6 = h / 6.0
     for i in range(n):
         j = np.uint64(lo) + np.uint64(i)
-        c = np.uint64(i)
+        c = np.uint64(i) + d0
+        o = np.uint64(i) + q0
         wj = S[j + R2]
         a, b = S[j], S[j + R1]
         er, ei, e2r, e2i = S[j + R3], S[j + R4], S[j + R5], S[j + R6]
         sh = S[j + R10]
         # k1 = w (f1 - (|u|^2 - shift) u)
         nn = a * a + b * b - sh
-        k1r = wj * (g * D[c] - nn * a)
-        k1i = wj * (g * D[c + R1] - nn * b)
+        k1r = wj * (g * X[c] - nn * a)
+        k1i = wj * (g * X[c + R1] - nn * b)
         # s2 = E (u + h/2 k1)
         tr, ti = a + hh * k1r, b + hh * k1i
         s2r, s2i = er * tr - ei * ti, er * ti + ei * tr
         nn = s2r * s2r + s2i * s2i - sh
-        k2r = wj * (g * D[c + R2] - nn * s2r)
-        k2i = wj * (g * D[c + R3] - nn * s2i)
+        k2r = wj * (g * X[c + R2] - nn * s2r)
+        k2i = wj * (g * X[c + R3] - nn * s2i)
         # s3 = E u + h/2 k2
         eur, eui = er * a - ei * b, er * b + ei * a
         s3r, s3i = eur + hh * k2r, eui + hh * k2i
         nn = s3r * s3r + s3i * s3i - sh
-        k3r = wj * (g * D[c + R4] - nn * s3r)
-        k3i = wj * (g * D[c + R5] - nn * s3i)
+        k3r = wj * (g * X[c + R4] - nn * s3r)
+        k3i = wj * (g * X[c + R5] - nn * s3i)
         # s4 = E2 u + h E k3
         e2ur, e2ui = e2r * a - e2i * b, e2r * b + e2i * a
         s4r = e2ur + h * (er * k3r - ei * k3i)
         s4i = e2ui + h * (er * k3i + ei * k3r)
         nn = s4r * s4r + s4i * s4i - sh
-        k4r = wj * (g * D[c + R6] - nn * s4r)
-        k4i = wj * (g * D[c + R7] - nn * s4i)
+        k4r = wj * (g * X[c + R6] - nn * s4r)
+        k4i = wj * (g * X[c + R7] - nn * s4i)
         # u <- E2 u + h/6 (E2 k1 + 2 E (k2 + k3) + k4)
         mr, mi = k2r + k3r, k2i + k3i
         S[j] = e2ur + h6 * ((e2r * k1r - e2i * k1i) + 2.0 * (er * mr - ei * mi) + k4r)
         S[j + R1] = e2ui + h6 * ((e2r * k1i + e2i * k1r) + 2.0 * (er * mi + ei * mr) + k4i)
-        Q[c], Q[c + R1], Q[c + R2], Q[c + R3] = a, b, s2r, s2i
-        Q[c + R4], Q[c + R5], Q[c + R6], Q[c + R7] = s3r, s3i, s4r, s4i
+        X[o], X[o + R1], X[o + R2], X[o + R3] = a, b, s2r, s2i
+        X[o + R4], X[o + R5], X[o + R6], X[o + R7] = s3r, s3i, s4r, s4i
 
 
 @njit(cache=True, nogil=True, fastmath={"contract"}, error_model="numpy")
@@ -204,10 +211,11 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
         for k in range(lev):
             if counts[lev] % 2 == 0 and counts[k] * 2 == counts[lev]:
                 half[lev] = k
-    Da, Db, Dl = np.empty(8 * LANES), np.empty(8 * LANES), np.empty(8 * LANES)
-    for row in range(8):
-        for buf in (Da, Db, Dl):
-            buf[row * LANES : row * LANES + KP] = 0.0
+    # stage states in three sets of 8 rows: the layers alternate between sets 0 and 8 (the input in set 0), the
+    # slower layers' drive is assembled in set 16
+    X = np.empty(24 * LANES)
+    for row in range(24):
+        X[row * LANES : row * LANES + KP] = 0.0
     need, lo_need = np.zeros(L), np.zeros(L + 1)
     half_taps = n_taps // 2
     Fr = np.empty(weights.shape[2])
@@ -238,29 +246,33 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
                 fcr, fci = Fr[2 * s + 2], Fi[2 * s + 2]
             else:  # the input at t_{r+1}
                 fcr, fci = abuf[r + half_taps].real, abuf[r + half_taps].imag
-            for c in range(KP):  # the first layer's drive: the input at the four stages
-                Da[c], Da[LANES + c], Da[2 * LANES + c], Da[3 * LANES + c] = far, fai, fbr, fbi
-                Da[4 * LANES + c], Da[5 * LANES + c], Da[6 * LANES + c], Da[7 * LANES + c] = fbr, fbi, fcr, fci
-            g = 1.0
-            d, q = Da, Db
+            for c in range(KP):  # the first layer's drive: the input at the four stages, set 0
+                X[c], X[LANES + c], X[2 * LANES + c], X[3 * LANES + c] = far, fai, fbr, fbi
+                X[4 * LANES + c], X[5 * LANES + c], X[6 * LANES + c], X[7 * LANES + c] = fbr, fbi, fcr, fci
             for layer in range(b):
-                _layer_step(S, d, q, layer * KP, KP, h, g)
-                d, q = q, d
-                g = kappa
-            if b < L:  # d: the stage states of layer b - 1; its state at t, t + h, t + 2h drive the slower layers
+                g = 1.0 if layer == 0 else kappa
+                if layer % 2 == 0:
+                    _layer_step(S, X, layer * KP, KP, h, g, 0, 8)
+                else:
+                    _layer_step(S, X, layer * KP, KP, h, g, 8, 0)
+            if b < L:  # layer b - 1's state at t, t + h, t + 2h drive the slower layers
+                z = (8 if (b - 1) % 2 == 0 else 0) * LANES  # the set layer b - 1 wrote
                 last = (b - 1) * KP
                 if s % 2 == 0:
                     for c in range(KP):
-                        Dl[c], Dl[LANES + c] = d[c], d[LANES + c]
+                        X[16 * LANES + c], X[17 * LANES + c] = X[z + c], X[z + LANES + c]
                 else:
                     for c in range(KP):
-                        Dl[2 * LANES + c], Dl[3 * LANES + c] = d[c], d[LANES + c]
-                        Dl[4 * LANES + c], Dl[5 * LANES + c] = d[c], d[LANES + c]
-                        Dl[6 * LANES + c], Dl[7 * LANES + c] = S[last + c], S[LANES + last + c]
-                    dd, qq = Dl, q
-                    for layer in range(b, L):
-                        _layer_step(S, dd, qq, layer * KP, KP, 2.0 * h, kappa)
-                        dd, qq = qq, dd
+                        X[18 * LANES + c], X[19 * LANES + c] = X[z + c], X[z + LANES + c]
+                        X[20 * LANES + c], X[21 * LANES + c] = X[z + c], X[z + LANES + c]
+                        X[22 * LANES + c], X[23 * LANES + c] = S[last + c], S[LANES + last + c]
+                    for k in range(L - b):
+                        if k == 0:
+                            _layer_step(S, X, b * KP, KP, 2.0 * h, kappa, 16, 0)
+                        elif k % 2 == 1:
+                            _layer_step(S, X, (b + k) * KP, KP, 2.0 * h, kappa, 0, 8)
+                        else:
+                            _layer_step(S, X, (b + k) * KP, KP, 2.0 * h, kappa, 8, 0)
         for j in range(N):
             if not (np.isfinite(S[lane[j]]) and np.isfinite(S[LANES + lane[j]])):
                 bad = r
