@@ -28,7 +28,7 @@ LANES = 16392
 #: multiple of it.
 WIDTH = 4
 #: Padded lanes from which ``Stream`` lets apical layers take half the steps: below, planning each sample costs
-#: more than it saves (measured: the paper chain, 40 lanes, ran 5 % slower; a single 100-section chain 21 % faster).
+#: more than it saves (measured: the paper chain, 40 lanes, ran 8-10 % slower; a single 100-section chain 15 % faster).
 MULTIRATE_LANES = 64
 #: Rows of the state array: Re u, Im u, w, Re E, Im E, Re E2, Im E2, mu, detune, rate, shift.
 ROWS = 11
@@ -136,7 +136,7 @@ def _rate(S, KP, NP, input2, kappa2):
     return rate
 
 
-#: The plan's cost model, in lane-steps (one oscillator's RK4 step, ~3.5 ns vectorised): a layer's step costs its
+#: The plan's cost model, in lane-steps (one oscillator's RK4 step, 3.2-3.5 ns vectorised): a layer's step costs its
 #: lanes plus ``LAYER_COST``, every step of a sample ``STEP_COST`` besides (interpolating the input at its half
 #: steps, the first layer's drive, the calls). Measured: with layer-steps alone the paper chain ran 10 % slower.
 LAYER_COST, STEP_COST = 2.0, 40.0
