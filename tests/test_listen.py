@@ -209,6 +209,7 @@ def test_the_shift_factor_is_numpy_exp():
     got = np.array([exp_decay(v) for v in x])
     np.testing.assert_allclose(got[x <= 2], np.exp(-x[x <= 2]), rtol=1e-14, atol=0)
     np.testing.assert_allclose(got, np.exp(-x), rtol=2e-13, atol=0)
+    assert exp_decay(100.0) == exp_decay(4.0)  # bounded beyond its range, never growing
 
 
 def test_slower_apical_layers_keep_the_exact_cascade():

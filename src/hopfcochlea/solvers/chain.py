@@ -90,9 +90,10 @@ def cube_root_above(d):
 @njit(cache=True, nogil=True, inline="always")
 def exp_decay(x):
     """``e^{-x}`` for ``0 <= x <= 4`` (relative error below 1e-14 up to x = 2, 2e-13 up to 4; tested) in
-    arithmetic that vectorises: the
-    Taylor polynomial of degree 10 at x / 16, squared four times."""
-    y = -x * (1.0 / 16.0)
+    arithmetic that vectorises: the Taylor polynomial of degree 10 at x / 16, squared four times. The step rule
+    keeps x below c_h / 2 (0.32 with input 6 dB above the declared peak); beyond 4, reached only by a run that is
+    already diverging, it returns e^{-4} rather than a polynomial that grows."""
+    y = -(x if x < 4.0 else 4.0) * (1.0 / 16.0)
     p = 1.0 + y * (1.0 + y * (1.0 / 2 + y * (1.0 / 6 + y * (1.0 / 24 + y * (1.0 / 120 + y * (
         1.0 / 720 + y * (1.0 / 5040 + y * (1.0 / 40320 + y * (1.0 / 362880 + y * (1.0 / 3628800))))))))))
     p = p * p
