@@ -32,6 +32,19 @@ def test_a_sine_from_a_wav_file_settles_at_the_exact_cascade(tmp_path, model, le
     np.testing.assert_allclose(ds.time_s.values[[0, -1]], [0.0, 23999 / FS])
 
 
+def _feed(stream: Stream, samples: np.ndarray, sizes) -> list:
+    """``stream``'s outputs for ``samples`` fed in chunks of ``sizes`` (the rest in one chunk), then ``finish()``."""
+    parts, start = [], 0
+    for n in sizes:
+        if start >= samples.size:
+            break
+        parts.append(stream.process(samples[start : start + n]))
+        start += n
+    if start < samples.size:
+        parts.append(stream.process(samples[start:]))
+    return parts + [stream.finish()]
+
+
 def test_any_chunking_equals_the_one_shot_run():
     c = Cochlea.greenwood(8, 200.0, 5000.0, chains=2)
     w = Waveform.tone(1000.0, 60.0, 0.05, FS) + Waveform.noise(40.0, 0.05, FS, seed=1)
@@ -39,14 +52,7 @@ def test_any_chunking_equals_the_one_shot_run():
 
     one = run(c, w)
     stream = Stream(c, FS, peak_db=peak_db(w))  # what run() declares
-    sizes = np.random.default_rng(0).integers(1, 200, 400)
-    parts, start = [], 0
-    for n in [1, 1, 2, *sizes]:
-        if start >= w.n_samples:
-            break
-        parts.append(stream.process(w.samples[start : start + n]))
-        start += n
-    parts.append(stream.finish())
+    parts = _feed(stream, w.samples, [1, 1, 2, *np.random.default_rng(0).integers(1, 200, 400)])
     z = np.concatenate([p.response.values for p in parts])
     np.testing.assert_allclose(z, one.response.values, rtol=1e-12, atol=1e-12 * np.abs(one.response.values).max())
     t = np.concatenate([p.time_s.values for p in parts])
@@ -274,15 +280,7 @@ def test_any_chunking_equals_the_one_shot_run_with_slower_layers():
     for sizes in ([w.n_samples], [1, 1, 2, *np.random.default_rng(1).integers(1, 400, 200)]):
         s = Stream(c, fs, peak_db=peak_db(w))
         s._state["multirate"] = True
-        parts, start = [], 0
-        for n in sizes:
-            if start >= w.n_samples:
-                break
-            parts.append(s.process(w.samples[start : start + n]))
-            start += n
-        if start < w.n_samples:
-            parts.append(s.process(w.samples[start:]))
-        parts.append(s.finish())
+        parts = _feed(s, w.samples, sizes)
         out.append((np.concatenate([p.response.values for p in parts]), s.steps_per_sample))
     (one, steps_one), (chunked, steps_chunked) = out
     assert steps_one == steps_chunked and steps_one % 1 != 0  # the same plan, with slower layers in it

@@ -44,9 +44,15 @@ def layer_width(feeds: np.ndarray) -> int:
     return k if ok and k > 0 else 0
 
 
+@njit(cache=True)
+def layer_lanes(k: int) -> int:
+    """Lanes of a layer of ``k`` oscillators: ``k`` padded to a multiple of ``WIDTH``."""
+    return -(-k // WIDTH) * WIDTH
+
+
 def padded_lanes(n: int, k: int) -> int:
     """Lanes the vectorised kernel needs for ``n`` oscillators in layers of ``k``."""
-    return -(-n // k) * (-(-k // WIDTH) * WIDTH)
+    return -(-n // k) * layer_lanes(k)
 
 
 @njit(cache=True, nogil=True, fastmath={"contract"})
@@ -184,7 +190,7 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
     is the sample's steps summed over the layers, counted in half steps (``2 b m + (L - b) m``), so that the sum over
     any chunking is exact."""
     N = cf.size
-    KP = -(-K // WIDTH) * WIDTH  # lanes of a layer
+    KP = layer_lanes(K)
     L = (N + K - 1) // K
     if L * KP > LANES:  # the rows would overlap (numba does not check bounds)
         raise ValueError("integrate_layered: more padded lanes than LANES; use chain.integrate_sampled")
