@@ -124,6 +124,32 @@ def test_doubling_k_changes_nothing(ratio, level):
     assert int(big.n_harmonics.min()) >= 2 * K
 
 
+def test_k_follows_the_spectrum_it_needs():
+    """Loud two-tone points (distortion-map primaries, up to 80 dB SPL): the K each oscillator is solved at holds
+    every harmonic above 1e-15 of its largest, and is at most 1.6 times that extent (the estimate's margin, 1.15,
+    times the quarter-octave rounding, 1.25, and a few harmonics) plus 8: measured on a reference spectrum solved
+    at K = 512. Doubling from 4 used up to twice the extent (and 8 times the LU work)."""
+    c = Cochlea.paper()
+    w2 = float(c.cf_rad_s[4])
+    ratio = np.array([1.05, 1.2, 1.4, 1.1])
+    lev = np.array([80.0, 70.0, 80.0, 60.0])
+    amp = (1e-4 * 10 ** (lev / 20)).astype(complex)
+    w1 = w2 / ratio
+    got = hb.solve(c.cf_rad_s, c.mu, 1.0, w1, w2 - w1, amp, amp, 4, 256, 0)
+    ref = hb.solve(c.cf_rad_s, c.mu, 1.0, w1, w2 - w1, amp, amp, 512, 512, 0)
+    assert np.all(got[4] == hb.OK) and np.all(ref[4] == hb.OK)
+    mag = np.abs(ref[0])
+    n = np.abs(np.arange(-512, 513))
+    extent = np.max(np.where(mag > 1e-15 * mag.max(axis=-1, keepdims=True), n, 0), axis=-1)
+    k = got[1]
+    assert extent.max() >= 100  # loud enough to need many harmonics
+    assert np.all(k >= extent) and np.all(k <= 1.6 * extent + 8), np.c_[k.ravel(), extent.ravel()]
+    K = (got[0].shape[-1] - 1) // 2
+    scale = mag.max(axis=-1)
+    dev = np.abs(hb.pad(got[0].reshape(-1, 2 * K + 1), 512).reshape(ref[0].shape) - ref[0]).max(axis=-1) / scale
+    assert dev.max() < 1e-12
+
+
 def test_floquet_exponents_obey_contraction_bound():
     c = Cochlea.paper()
     stim = TwoTone(30.0, [30.0, 70.0, 100.0], [8.0, 4.0, 0.25, 0.125])

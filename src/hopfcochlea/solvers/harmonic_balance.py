@@ -16,9 +16,10 @@ below would mistake for missing harmonics. Newton uses the exact Jacobian
 
 with P the spectrum of |u|^2 and S that of u^2, a real system of size 2(2K+1) solved as ``hb_directions`` does by
 K (stacked LAPACK solves; chord steps on kept LU factors; preconditioned GMRES), with backtracking. The residual
-is always exact, so the way of solving changes the number of steps, not the solution. K is raised (doubled) for
-the points whose out-of-band correction ``(F_n - (|u|^2 u)_n) / a_n``, ``K < |n| <= 3K``, exceeds ``tol`` times
-the largest coefficient. Stability: the contraction bound ``Re lambda <= -w_j (|mu_j| + min_t |u_j(t)|^2)`` (cheap, the
+is always exact, so the way of solving changes the number of steps, not the solution. K is raised for the points whose
+out-of-band correction ``(F_n - (|u|^2 u)_n) / a_n``, ``K < |n| <= 3K``, exceeds ``tol_k`` times the largest
+coefficient, to the extent of that correction above ``tol_k`` (rounded up to a quarter octave).
+Stability: the contraction bound ``Re lambda <= -w_j (|mu_j| + min_t |u_j(t)|^2)`` (cheap, the
 default; for mu < 0 every state is unique and stable), or the Floquet exponents themselves from the complex Hill
 matrix. Because the chain is feed-forward its Floquet spectrum is the union of the oscillators' ones.
 
@@ -44,6 +45,9 @@ TOL, TOL_K, MAX_ITER = 1e-14, 1e-15, 60
 CHORD_BUDGET = 3
 #: Bytes of stacked Newton matrices built at once (bounds the memory of large grids).
 BLOCK_BYTES = 64 * 2**20
+#: The next K holds the out-of-band estimate's extent above TOL_K times this (the estimate, one Jacobi step
+#: from the truncated spectrum, falls off a little faster than the spectrum it estimates).
+EXTENT_MARGIN = 1.15
 #: ``products`` goes point by point when there are at most this many points per coefficient.
 ROW_FACTOR = 8
 _UNDECIDED, _POLISH = -1, -2
@@ -181,53 +185,73 @@ def out_of_band(c: np.ndarray, F: np.ndarray, a_wide: np.ndarray) -> tuple[np.nd
     return est, np.max(outside, axis=1)
 
 
-def _levels(K_min: int, K_max: int) -> list[int]:
-    out = [K_min]
-    while out[-1] < K_max:
-        out.append(min(2 * out[-1], K_max))
-    return out
+def harmonic_size(k: np.ndarray, K_min: int, K_max: int) -> np.ndarray:
+    """The truncation K to solve at for a wanted extent ``k`` (array): ``k`` itself up to 8, above that ``k``
+    rounded up to a quarter of its octave (10, 12, 14, 16, 20, ...: at most 25 % more harmonics than wanted, and
+    few enough distinct sizes for the points at one size to be solved together), within [K_min, K_max]."""
+    k = np.clip(np.asarray(k, dtype=np.int64), K_min, K_max)
+    step = 2 ** np.maximum(np.floor(np.log2(np.maximum(k, 1))).astype(np.int64) - 2, 0)  # 1 up to 7
+    return np.minimum(-(-k // step) * step, K_max)
 
 
 def solve_oscillator(F: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.ndarray, K_min: int, K_max: int,
                      tol: float = TOL, tol_k: float = TOL_K, max_iter: int = MAX_ITER) -> tuple[np.ndarray, ...]:
-    """All points of one oscillator with adaptive K: each point starts at the level K_min 2^m that holds its own
-    input's significant harmonics and is doubled while its out-of-band estimate exceeds ``tol_k``; the points at
-    one level are solved together.
+    """All points of one oscillator with adaptive K: each point is first solved at the size
+    (:func:`harmonic_size`) that holds its own input's significant harmonics; while its out-of-band estimate
+    exceeds ``tol_k``, it is solved again at the size that holds the estimate's own extent above ``tol_k``
+    (at least one harmonic more, by ``EXTENT_MARGIN``), started from the estimate. The points at one size are
+    solved together, the smallest size first.
 
     ``F`` (B, 2k+1) input spectra. Returns (c (B, 2K+1) with K the largest reached, K used, residual, iterations,
     status, tail = out-of-band estimate relative to the largest coefficient), per point.
     """
     B = F.shape[0]
-    levels = _levels(K_min, K_max)
     need = significant_k(F, 1e-16)
-    first = np.searchsorted(levels, np.minimum(need, K_max))  # the level of each point's first solve
     k_used = np.zeros(B, dtype=np.int64)
     resid, tail = np.full(B, np.inf), np.full(B, np.inf)
     iters = np.zeros(B, dtype=np.int64)
     status = np.full(B, _UNDECIDED)
     parts = []
-    carried, carried_start = np.zeros(0, dtype=np.int64), np.zeros((0, 2 * K_min + 1), complex)
-    for lev, K in enumerate(levels):
-        new = np.flatnonzero(first == lev)
-        if new.size == 0 and carried.size == 0:
-            continue
-        start, good = mean_field_guess(pad(F[new], K), detuning(K, w, mu, wp[new], D[new]))
-        status[new[~good]] = NON_FINITE
-        pending = np.concatenate([carried, new[good]])
-        start = np.concatenate([pad(carried_start, K), start[good]])
+    first = harmonic_size(need, K_min, K_max)
+    queue: dict[int, list] = {}  # size -> [(points, their starts; None: a mean-field start at that size)]
+    for K in np.unique(first):
+        queue[int(K)] = [(np.flatnonzero(first == K), None)]
+    while queue:
+        K = min(queue)
+        pending, starts = [], []
+        for idx, start in queue.pop(K):
+            if start is None:  # the guess costs a cubic root per significant input component and sweep
+                start, good = mean_field_guess(pad(F[idx], K), detuning(K, w, mu, wp[idx], D[idx]))
+                status[idx[~good]] = NON_FINITE
+                idx, start = idx[good], start[good]
+            pending.append(idx)
+            starts.append(pad(start, K))
+        pending = np.concatenate(pending)
         if pending.size == 0:
             continue
-        c, rn, it, st = newton(start, pad(F[pending], K), detuning(K, w, mu, wp[pending], D[pending]), tol, max_iter)
+        c, rn, it, st = newton(np.concatenate(starts), pad(F[pending], K),
+                               detuning(K, w, mu, wp[pending], D[pending]), tol, max_iter)
         Kq = max(3 * K, (F.shape[-1] - 1) // 2)
         est, worst = out_of_band(c, pad(F[pending], Kq), detuning(Kq, w, mu, wp[pending], D[pending]))
-        tl = worst / np.maximum(np.max(np.abs(c), axis=1), 1e-300)
+        scale = np.maximum(np.max(np.abs(c), axis=1), 1e-300)
+        tl = worst / scale
         iters[pending] += it
         resid[pending], tail[pending], k_used[pending] = rn, np.where(st == OK, tl, np.inf), K
         done = (st != OK) | (tl <= tol_k) | (K >= K_max)
         status[pending[done]] = np.where(st[done] != OK, st[done], np.where(tl[done] <= tol_k, OK, HARMONIC_LIMIT))
         parts.append((pending[done], c[done]))
-        # the estimate is infinite where a_n = 0 (mu = 0 on resonance): that component starts from 0 instead
-        carried, carried_start = pending[~done], np.where(np.isfinite(est[~done]), est[~done], 0.0)
+        if done.all():
+            continue
+        # the next size holds the estimate's extent above tol_k; an infinite estimate (a_n = 0: mu = 0 on
+        # resonance) counts as significant, and its component starts from 0
+        rest = ~done
+        big = ~(np.abs(est[rest]) <= tol_k * scale[rest, None])
+        extent = np.max(np.where(big, np.abs(np.arange(-Kq, Kq + 1)), 0), axis=1)
+        nxt = harmonic_size(np.maximum(np.ceil(EXTENT_MARGIN * extent).astype(np.int64), K + 1), K_min, K_max)
+        start = np.where(np.isfinite(est[rest]), est[rest], 0.0)
+        for k in np.unique(nxt):
+            sel = nxt == k
+            queue.setdefault(int(k), []).append((pending[rest][sel], start[sel]))
     Kmax = max(((c.shape[-1] - 1) // 2 for _, c in parts), default=K_min)
     coef = np.full((B, 2 * Kmax + 1), np.nan + 0j)
     for idx, c in parts:
