@@ -294,9 +294,11 @@ def test_chord_and_gmres_steps_reach_the_dense_newton_solution(monkeypatch):
     Newton (a fresh LU every step) and balance power. The fast paths must really be taken: GMRES gives
     directions, and factors serve more than one step."""
     from hopfcochlea.solvers import hb_directions as hd
+    from hopfcochlea.solvers.hb_directions import CHORD_K
     from hopfcochlea.steady import solve_points
 
     c, f, args = _hard_points()
+    monkeypatch.setattr(hb, "COMPILED_WORK", np.inf)  # the numpy path (the compiled kernel: below)
     calls = {"gmres": 0, "lu": 0, "factored_directions": 0}
     krylov, factor, solve = hd._krylov, hd._factor, hd.Directions.solve
 
@@ -324,11 +326,17 @@ def test_chord_and_gmres_steps_reach_the_dense_newton_solution(monkeypatch):
     unkept = solve_points(*args, stability="none")
     monkeypatch.setattr(hb, "CHORD_K", 10**6)
     dense = solve_points(*args, stability="none")
+    monkeypatch.setattr(hb, "CHORD_K", CHORD_K)
+    monkeypatch.setattr(hb, "COMPILED_WORK", 0.0)  # every solve in the compiled kernel (its own chord steps)
+    compiled = solve_points(*args, stability="none")
     assert np.all(fast["status"] == Status.OK) and np.all(dense["status"] == Status.OK)
+    assert np.all(compiled["status"] == Status.OK)
     np.testing.assert_array_equal(fast["n_harmonics"], dense["n_harmonics"])
+    np.testing.assert_array_equal(compiled["n_harmonics"], dense["n_harmonics"])
     scale = np.abs(dense["spectrum"]).max(axis=-1, keepdims=True)
     assert np.max(np.abs(fast["spectrum"] - dense["spectrum"]) / scale) < 1e-12  # measured 8e-15
     assert np.max(np.abs(unkept["spectrum"] - dense["spectrum"]) / scale) < 1e-12
+    assert np.max(np.abs(compiled["spectrum"] - dense["spectrum"]) / scale) < 1e-12
     K = fast["K"]
     for p in range(2):
         F = np.zeros(2 * K + 1, complex)
@@ -400,6 +408,7 @@ def test_kept_factors_are_accounted_capped_and_freed(monkeypatch):
     from hopfcochlea.solvers import hb_directions as hd
 
     start, F, a = _strong_points(32)
+    monkeypatch.setattr(hb, "COMPILED_WORK", np.inf)  # the numpy path's factor store
     monkeypatch.setattr(hd, "FACTOR_BYTES", 3 * (4 * 65) ** 2 * 8)
     seen = []
     keep = hd.Directions.keep
@@ -419,10 +428,12 @@ def test_kept_factors_are_accounted_capped_and_freed(monkeypatch):
     assert np.max(np.abs(c - c0)) < 1e-12 * np.max(np.abs(c0))
 
 
-def test_chord_steps_go_on_past_the_last_newton_step():
+@pytest.mark.parametrize("work", [0.0, np.inf], ids=["compiled", "numpy"])
+def test_chord_steps_go_on_past_the_last_newton_step(monkeypatch, work):
     """A point past its last allowed Newton step still takes chord steps on the factors it holds: with one Newton
     step allowed every point takes two or more steps. With two, the points that converge reach the states of
-    the full budget; the rest are newton_failed, none undecided."""
+    the full budget; the rest are newton_failed, none undecided. Both paths: the compiled kernel and numpy."""
+    monkeypatch.setattr(hb, "COMPILED_WORK", work)
     start, F, a = _strong_points(32)
     c_full, _, _, st_full = hb.newton(start, F, a)
     assert np.all(st_full == Status.OK)
@@ -431,3 +442,41 @@ def test_chord_steps_go_on_past_the_last_newton_step():
     assert set(np.unique(st)) <= {Status.OK, Status.NEWTON_FAILED}
     ok = st == Status.OK
     assert ok.sum() >= 2 and np.max(np.abs(c[ok] - c_full[ok])) < 1e-12 * np.max(np.abs(c_full))
+
+
+@pytest.mark.parametrize("K", [4, 20, 128])
+def test_compiled_newton_equals_the_numpy_newton(monkeypatch, K):
+    """The compiled point-by-point kernel against the vectorised numpy Newton (``numpy.convolve`` sums, stacked
+    LAPACK solves, kept factors, GMRES at K = 128): the same statuses, and the same states to 1e-12 of the
+    largest coefficient, on points from 60 to 100 dB SPL, a point whose Newton matrix is singular (mu = 0 at
+    CF, started at 0) and a non-finite one."""
+    start, F, a = _strong_points(K)
+    extra = np.zeros((2, 2 * K + 1), complex)
+    F = np.vstack([F, extra])
+    F[-2, K] = 1e-3
+    F[-1, K] = np.nan
+    a = np.vstack([a, hb.detuning(K, 1e3, 0.0, np.array([1e3, 1e3]), np.array([500.0, 500.0]))])
+    start = np.vstack([start, extra])
+    monkeypatch.setattr(hb, "COMPILED_WORK", 0.0)
+    got = hb.newton(start, F, a)
+    monkeypatch.setattr(hb, "COMPILED_WORK", np.inf)
+    ref = hb.newton(start, F, a)
+    np.testing.assert_array_equal(got[3], ref[3])
+    assert list(ref[3][-2:]) == [Status.SINGULAR_JACOBIAN, Status.NON_FINITE]
+    ok = ref[3] == Status.OK
+    assert ok.sum() == F.shape[0] - 2
+    assert np.max(np.abs(got[0][ok] - ref[0][ok])) < 1e-12 * np.max(np.abs(ref[0][ok]))
+    assert np.all(got[1][ok] <= hb.TOL * np.abs(F[ok]).max(axis=1))
+
+
+def test_the_paper_grids_compile_nothing(monkeypatch):
+    """The Fig. 3 grid (1 dB steps, what ``hopfcochlea reproduce`` solves) stays on the numpy path: no batch
+    reaches ``COMPILED_WORK``, so a first run pays no compilation for harmonic balance."""
+    from hopfcochlea.solvers import hb_kernel
+
+    def refuse(*args):
+        raise AssertionError("compiled kernel called")
+
+    monkeypatch.setattr(hb_kernel, "newton_compiled", refuse)
+    ds = steady_state(Cochlea.paper(), TwoTone(30.0, np.arange(30.0, 101.0, 1.0), [8.0, 4.0, 0.25, 0.125]))
+    assert bool(ds.converged.all())

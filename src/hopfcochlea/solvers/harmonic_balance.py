@@ -23,9 +23,11 @@ Stability: the contraction bound ``Re lambda <= -w_j (|mu_j| + min_t |u_j(t)|^2)
 default; for mu < 0 every state is unique and stable), or the Floquet exponents themselves from the complex Hill
 matrix. Because the chain is feed-forward its Floquet spectrum is the union of the oscillators' ones.
 
-Everything is numpy and scipy: no compilation, so a first run costs what a later one does; memory follows the harmonics
-each oscillator needs, with the stacked matrices built in blocks of bounded size and the LU factors kept for chord
-steps bounded too (``hb_directions.FACTOR_BYTES``; only for the points still iterating).
+Small batches are numpy and scipy: nothing to compile, so the paper's grids cost on a first run what they cost later.
+A batch whose LU work reaches ``COMPILED_WORK`` (and K <= ``COMPILED_K``) runs in ``hb_kernel``, the same iteration
+compiled point by point (compiled once, cached). Memory follows the harmonics each oscillator needs, with the
+stacked matrices built in blocks of bounded size and the LU factors kept for chord steps bounded too
+(``hb_directions.FACTOR_BYTES``; only for the points still iterating; the kernel holds one LU per thread).
 """
 
 from __future__ import annotations
@@ -48,6 +50,11 @@ BLOCK_BYTES = 64 * 2**20
 #: The next K holds the out-of-band estimate's extent above TOL_K times this (the estimate, one Jacobi step
 #: from the truncated spectrum, falls off a little faster than the spectrum it estimates).
 EXTENT_MARGIN = 1.15
+#: A batch at K <= COMPILED_K goes to the compiled kernel (``hb_kernel``) when its points times the cube of the
+#: Newton matrix's size reach COMPILED_WORK: 1700 points at K = 4, one at K = 64. The paper's grids stay below it
+#: (3.6e6 at most in ``hopfcochlea reproduce``: K <= 12), so their first run compiles nothing; the kernel's first
+#: compilation costs 3.5 s, once. Above COMPILED_K the numpy path's GMRES directions pay (an LU of 2(2K+1)^2).
+COMPILED_WORK, COMPILED_K = 1e7, 256
 #: ``products`` goes point by point when there are at most this many points per coefficient.
 ROW_FACTOR = 8
 _UNDECIDED, _POLISH = -1, -2
@@ -102,6 +109,10 @@ def newton(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float = TOL,
     NON_FINITE per point. Iterations count chord steps too.
     """
     B, n2 = c.shape
+    if (n2 - 1) // 2 <= COMPILED_K and B * (2 * n2) ** 3 >= COMPILED_WORK:
+        from .hb_kernel import newton_compiled  # numba: compiled (once, cached) only for batches that repay it
+
+        return newton_compiled(c, F, a, tol, max_iter, (n2 - 1) // 2 >= CHORD_K, CHORD_BUDGET, CHORD_CONTRACTION)
     c = c.copy()
     R, P, S = _residual(c, a, F)
     rn = np.max(np.abs(R), axis=1)

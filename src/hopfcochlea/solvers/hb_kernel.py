@@ -1,0 +1,210 @@
+"""Compiled Newton on (HB) point by point, for large batches (docs/numerics.md Sec. 3.2).
+
+The same iteration as ``harmonic_balance.newton`` (exact residual by direct convolution sums, the exact Jacobian
+``J1[n,m] = a_n delta_nm + 2 P_{n-m}``, ``J2[n,m] = S_{n+m}`` as the real system of size 2(2K+1), LU factors
+kept for chord steps from ``CHORD_K`` on while a chord step takes the residual down fourfold, backtracking,
+one polishing step, the same statuses and step budgets), but each point runs its whole iteration in compiled
+code: no per-point Python work, which at K = 16-112 cost more than the factorisations themselves. The LU is
+LAPACK's ``dgetrf`` through numba's own binding (an external symbol, so the kernel is cached like the
+time-domain ones); the triangular solves are written out (column-major, so their inner loops are contiguous).
+The rows are split over the cores, with one BLAS thread per kernel thread (``threadpoolctl``): two kernel threads
+each running a two-thread LU made the 17 x 17 x 21 distortion map 1.3x slower.
+
+The kernel compiles (numba, cached) on first use, 3.5 s; ``harmonic_balance.newton`` therefore uses it only for
+batches whose LU work reaches ``COMPILED_WORK``, and the paper's own grids stay on the numpy path.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from numba import njit, types
+from numba.np.linalg import _LAPACK, F_INT_nptype
+from threadpoolctl import ThreadpoolController
+
+from ..status import NEWTON_FAILED, NON_FINITE, OK, SINGULAR_JACOBIAN
+from .coefficients import cores, threaded
+
+_getrf = _LAPACK().numba_xxgetrf(types.float64)  # numba's LAPACK binding: an external symbol, so cacheable
+_DOUBLE = ord("d")
+_UNDECIDED, _POLISH = -1, -2
+#: Backtracking halvings before a point counts as stagnated (as in ``harmonic_balance.newton``).
+HALVINGS = 30
+
+
+@njit(cache=True, nogil=True)
+def _products(c, P, S, Q):
+    """P (|u|^2, -2K..2K), S (u^2) and the central Q (|u|^2 u, -K..K) of one point by direct sums."""
+    n2 = c.size
+    P[:] = 0.0
+    S[:] = 0.0
+    for i in range(n2):
+        ci = c[i]
+        for m in range(n2):
+            P[i - m + n2 - 1] += ci * np.conj(c[m])
+            S[i + m] += ci * c[m]
+    for i in range(n2):
+        acc = 0j
+        for m in range(n2):
+            acc += P[i - m + n2 - 1] * c[m]
+        Q[i] = acc
+
+
+@njit(cache=True, nogil=True)
+def _residual(c, a, F, P, S, Q, R):
+    """R = a c + (|u|^2 u) - F; returns max |R| (P, S, Q filled)."""
+    _products(c, P, S, Q)
+    worst, finite = 0.0, True
+    for i in range(c.size):
+        R[i] = a[i] * c[i] + Q[i] - F[i]
+        r = abs(R[i])
+        finite &= np.isfinite(r)  # max() would pass over a NaN
+        worst = max(worst, r)
+    return worst if finite else np.inf
+
+
+@njit(cache=True, nogil=True)
+def _factor(a, P, S, LU, piv):
+    """The real Newton matrix, column-major in ``LU`` (``LU[col, row]``), factorised in place; LAPACK's info."""
+    n2 = a.size
+    for m in range(n2):
+        for i in range(n2):
+            j1 = 2.0 * P[i - m + n2 - 1]
+            if i == m:
+                j1 += a[i]
+            j2 = S[i + m]
+            A = j1 + j2
+            B = j1 - j2  # the columns of y: i (J1 - J2) = -Im + i Re
+            LU[m, i] = A.real
+            LU[m, n2 + i] = A.imag
+            LU[n2 + m, i] = -B.imag
+            LU[n2 + m, n2 + i] = B.real
+    N = 2 * n2
+    return _getrf(_DOUBLE, N, N, LU.ctypes, N, piv.ctypes)
+
+
+@njit(cache=True, nogil=True)
+def _direction(LU, piv, R, x, dc):
+    """Solve J [x; y] = [-Re R; -Im R] with the factors (pivots 1-based, as LAPACK's); dc = x + i y."""
+    n2 = R.size
+    N = 2 * n2
+    for i in range(n2):
+        x[i] = -R[i].real
+        x[n2 + i] = -R[i].imag
+    for k in range(N):  # the row interchanges, in order
+        p = piv[k] - 1
+        if p != k:
+            x[k], x[p] = x[p], x[k]
+    for k in range(N):  # L (unit diagonal), column by column
+        xk = x[k]
+        for r in range(k + 1, N):
+            x[r] -= LU[k, r] * xk
+    for k in range(N - 1, -1, -1):  # U
+        x[k] /= LU[k, k]
+        xk = x[k]
+        for r in range(k):
+            x[r] -= LU[k, r] * xk
+    for i in range(n2):
+        dc[i] = x[i] + 1j * x[n2 + i]
+
+
+@njit(cache=True, nogil=True)
+def _newton_rows(c, F, a, tol, max_iter, chord, budget, contraction, rn_out, it_out, st_out):
+    B, n2 = c.shape
+    N = 2 * n2
+    P = np.empty(2 * n2 - 1, np.complex128)
+    S = np.empty(2 * n2 - 1, np.complex128)
+    Q = np.empty(n2, np.complex128)
+    R = np.empty(n2, np.complex128)
+    Rt = np.empty(n2, np.complex128)
+    trial = np.empty(n2, np.complex128)
+    dc = np.empty(n2, np.complex128)
+    x = np.empty(N)
+    LU = np.empty((N, N))
+    piv = np.empty(N, F_INT_nptype)
+    for b in range(B):
+        cb, Fb, ab = c[b], F[b], a[b]
+        rn = _residual(cb, ab, Fb, P, S, Q, R)
+        scale = 1e-300
+        for i in range(n2):
+            scale = max(scale, abs(Fb[i]))
+        status, iters, fresh_steps, held = _UNDECIDED, 0, 0, False
+        for _ in range(budget * max_iter if chord else max_iter):
+            if status == _UNDECIDED and not np.isfinite(rn):
+                status = NON_FINITE
+                break
+            if status == _POLISH:
+                status = OK
+                break
+            if status == _UNDECIDED and rn <= tol * scale:
+                status = _POLISH  # one more step takes the point to rounding level
+            if fresh_steps >= max_iter and not held:
+                break
+            iters += 1
+            fresh = not held
+            if fresh:
+                if _factor(ab, P, S, LU, piv) != 0:
+                    status = SINGULAR_JACOBIAN
+                    break
+                fresh_steps += 1
+                held = chord
+            _direction(LU, piv, R, x, dc)
+            step, accepted, dropped = 1.0, False, False
+            for _h in range(HALVINGS):
+                for i in range(n2):
+                    trial[i] = cb[i] + step * dc[i]
+                rt = _residual(trial, ab, Fb, P, S, Q, Rt)
+                acc = (rt < rn) or (rt <= tol * scale and rt <= rn)
+                if not fresh:
+                    acc = acc and (rt <= contraction * rn or rt <= tol * scale)
+                    if not acc:  # a chord step that does not contract: fresh factors next
+                        held, dropped = False, True
+                        if status == _POLISH:
+                            status = _UNDECIDED
+                        break
+                if acc:
+                    cb[:] = trial
+                    R[:] = Rt
+                    rn, accepted = rt, True
+                    break
+                step *= 0.5
+            if dropped:
+                _residual(cb, ab, Fb, P, S, Q, R)  # P, S of the iterate, for its fresh factors
+                continue
+            if accepted:
+                continue
+            # no decrease possible: stagnation at rounding level is convergence, anything else a failure
+            status = OK if rn <= 1e3 * tol * scale else NEWTON_FAILED
+            break
+        if status == _POLISH:
+            status = OK
+        elif status == _UNDECIDED:
+            status = OK if rn <= tol * scale else NEWTON_FAILED
+        rn_out[b], it_out[b], st_out[b] = rn, iters, status
+
+
+def newton_compiled(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float, max_iter: int, chord: bool,
+                    budget: int, contraction: float) -> tuple[np.ndarray, ...]:
+    """``harmonic_balance.newton`` for stacked points (rows of ``c``, ``F``, ``a``), each point's iteration in
+    the compiled kernel, the rows split over the cores (the kernel releases the GIL). Returns
+    (c, residual max|R|, iterations, status)."""
+    c = np.ascontiguousarray(c, dtype=complex).copy()
+    F = np.ascontiguousarray(F, dtype=complex)
+    a = np.ascontiguousarray(a, dtype=complex)
+    B = c.shape[0]
+    rn, it, st = np.empty(B), np.zeros(B, dtype=np.int64), np.empty(B, dtype=np.int64)
+    parts = np.array_split(np.arange(B), min(B, 4 * cores())) if B else []
+
+    def work(rows: np.ndarray) -> None:
+        sl = slice(int(rows[0]), int(rows[-1]) + 1)
+        _newton_rows(c[sl], F[sl], a[sl], tol, max_iter, chord, budget, contraction, rn[sl], it[sl], st[sl])
+
+    with _blas().limit(limits=1, user_api="blas"):  # one BLAS thread per kernel thread: no oversubscription
+        threaded(work, [p for p in parts if p.size])
+    return c, rn, it, st
+
+
+@lru_cache(maxsize=1)
+def _blas() -> ThreadpoolController:
+    return ThreadpoolController()
