@@ -24,6 +24,16 @@ def pad(c: np.ndarray, K: int) -> np.ndarray:
     return out
 
 
+def take(c: np.ndarray, rows: np.ndarray, K: int) -> np.ndarray:
+    """``pad(c[rows], K)`` copying only the columns kept (a few of a wide spectrum's points need many harmonics;
+    the rest are solved at a small K and should not copy the width of the widest)."""
+    k = (c.shape[-1] - 1) // 2
+    m = min(k, K)
+    out = np.zeros((rows.size, 2 * K + 1), dtype=complex)
+    out[:, K - m : K + m + 1] = c[rows, k - m : k + m + 1]
+    return out
+
+
 def significant_k(c: np.ndarray, floor: float) -> np.ndarray:
     """Per row of ``c`` (B, 2k+1): the smallest K keeping every |c_n| > floor max|c| of that row."""
     k = (c.shape[-1] - 1) // 2

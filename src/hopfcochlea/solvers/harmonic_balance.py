@@ -37,7 +37,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..status import HARMONIC_LIMIT, INPUT_NOT_CONVERGED, NEWTON_FAILED, NON_FINITE, OK, SINGULAR_JACOBIAN
-from .coefficients import detuning, floquet_bound, mean_field_guess, pad, significant_k
+from .coefficients import detuning, floquet_bound, mean_field_guess, pad, significant_k, take
 from .hb_directions import CHORD_CONTRACTION, CHORD_K, Directions, stacked
 
 #: Newton stops when max |R_n| <= TOL * max |F_n|; K is large enough when the out-of-band estimate is below
@@ -232,7 +232,7 @@ def solve_oscillator(F: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.n
         pending, starts = [], []
         for idx, start in queue.pop(K):
             if start is None:  # the guess costs a cubic root per significant input component and sweep
-                start, good = mean_field_guess(pad(F[idx], K), detuning(K, w, mu, wp[idx], D[idx]))
+                start, good = mean_field_guess(take(F, idx, K), detuning(K, w, mu, wp[idx], D[idx]))
                 status[idx[~good]] = NON_FINITE
                 idx, start = idx[good], start[good]
             pending.append(idx)
@@ -240,10 +240,10 @@ def solve_oscillator(F: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.n
         pending = np.concatenate(pending)
         if pending.size == 0:
             continue
-        c, rn, it, st = newton(np.concatenate(starts), pad(F[pending], K),
+        c, rn, it, st = newton(np.concatenate(starts), take(F, pending, K),
                                detuning(K, w, mu, wp[pending], D[pending]), tol, max_iter)
         Kq = max(3 * K, (F.shape[-1] - 1) // 2)
-        est, worst = out_of_band(c, pad(F[pending], Kq), detuning(Kq, w, mu, wp[pending], D[pending]))
+        est, worst = out_of_band(c, take(F, pending, Kq), detuning(Kq, w, mu, wp[pending], D[pending]))
         scale = np.maximum(np.max(np.abs(c), axis=1), 1e-300)
         tl = worst / scale
         iters[pending] += it
@@ -330,13 +330,14 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D: np.nd
             F, upstream_ok = external, np.ones(B, bool)
         else:
             F, upstream_ok = kappa * coefs[src], solved_ok[src]
-            F = np.where(np.isfinite(F).all(axis=1, keepdims=True), F, np.nan)
+            F[~np.isfinite(F).all(axis=1)] = np.nan  # a row with any non-finite coefficient is no input
         c, k, rn, it, st, tl = solve_oscillator(F, cf[j], mu[j], wp, D, K_min, K_max, tol, tol_k, max_iter)
         coefs.append(c)
         K_reached = max(K_reached, (c.shape[-1] - 1) // 2)
         if picked is not None:
-            kc = max(int(np.max(np.abs(components))), (c.shape[-1] - 1) // 2)
-            picked[:, j] = pad(c, kc)[:, kc + np.asarray(components)]
+            kc, comps = (c.shape[-1] - 1) // 2, np.asarray(components)
+            inside = np.abs(comps) <= kc  # beyond the K reached: zero (as ``picked`` starts)
+            picked[:, j, inside] = c[:, kc + comps[inside]]
             for i in range(j + 1):
                 if last_use.get(i, -1) <= j:
                     coefs[i] = None  # no oscillator below is fed by it

@@ -39,11 +39,15 @@ def _products(c, P, S, Q):
     n2 = c.size
     P[:] = 0.0
     S[:] = 0.0
-    for i in range(n2):
+    for i in range(n2):  # the pairs m <= i: P is Hermitian (|u|^2 is real), S symmetric in the pair
         ci = c[i]
-        for m in range(n2):
+        P[n2 - 1] += ci * np.conj(ci)
+        S[2 * i] += ci * ci
+        for m in range(i):
             P[i - m + n2 - 1] += ci * np.conj(c[m])
-            S[i + m] += ci * c[m]
+            S[i + m] += 2.0 * ci * c[m]
+    for k in range(1, n2):
+        P[n2 - 1 - k] = np.conj(P[n2 - 1 + k])
     for i in range(n2):
         acc = 0j
         for m in range(n2):
