@@ -159,6 +159,12 @@ def main() -> None:
                                                  "--out", where], check=True, capture_output=True), 2)
     rows.append(("hopfcochlea characterize (paper chain), fresh process", t_char, "every protocol, 4 netCDF, 3 PNG, "
                  "physiology.md"))
+    with tempfile.TemporaryDirectory() as where, tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)  # nothing compiled yet: the first run on a new machine
+        t0 = time.perf_counter()
+        subprocess.run([str(Path(sys.executable).with_name("hopfcochlea")), "characterize", "--out", where],
+                       check=True, capture_output=True, env=env)
+        rows.append(("hopfcochlea characterize, cold: empty numba cache", time.perf_counter() - t0, ""))
     t, peak, n_comp = fresh_process("", "ds = hc.steady_state(hc.Cochlea.paper(), hc.TwoTone(30, np.linspace(30, 100, "
                                     "100), np.geomspace(0.1, 10, 101)[np.r_[0:50, 51:101]]), strict=False)",
                                     "ds.sizes['component']")

@@ -133,6 +133,30 @@ def test_decimated_envelope_is_the_block_rms():
     assert "response" not in dec and dec.sizes["time"] == 50
 
 
+@pytest.mark.parametrize("generic", [False, True], ids=["layered", "generic"])
+def test_decimation_in_the_kernel_in_any_chunking(generic):
+    """Decimated streams sum |z|^2 over blocks inside the kernels, the open block carried across chunks (down to
+    one sample) and the filters' delay left out: every chunking gives the block RMS of the one-shot full-rate
+    response (1e-12), at the same times."""
+    from hopfcochlea.listen import peak_db
+
+    c = Cochlea.greenwood(12, 200.0, 5000.0, chains=3)
+    w = Waveform.tone(1000.0, 70.0, 0.04, FS) + Waveform.noise(45.0, 0.04, FS, seed=4)
+    full = run(c, w)
+    d = 16
+    nb = full.sizes["time"] // d
+    blocks = np.sqrt((np.abs(full.response.values[: nb * d]) ** 2).reshape(nb, d, c.n).mean(axis=1))
+    for sizes in ([w.n_samples], [1, 1, 2, 3, *np.random.default_rng(3).integers(1, 90, 300)]):
+        stream = Stream(c, FS, peak_db=peak_db(w), output_rate_hz=FS / d)
+        if generic:
+            stream._state["layers"] = 0
+        parts = _feed(stream, w.samples, sizes)
+        env = np.concatenate([p.envelope.values for p in parts])
+        np.testing.assert_allclose(env, blocks, rtol=1e-12)
+        t = np.concatenate([p.time_s.values for p in parts])
+        np.testing.assert_allclose(t, full.time_s.values[: nb * d].reshape(nb, d).mean(axis=1), rtol=1e-12)
+
+
 def test_tones_near_nyquist_and_clipped_sounds():
     """0.45 fs at 44.1 kHz is still the paper's tone (the interpolator holds to 1.3e-7 up to 0.465 fs), and a
     square wave (its analytic envelope well above its sample peak) is accepted: the peak comes from the envelope."""

@@ -206,7 +206,7 @@ class Stream:
             multirate=lanes >= MULTIRATE_LANES, step_unit=1, c_h=step_size_constant(self.rtol), steps=0, samples=0,
             peak=peak, decim=decim,
             a_hist=np.zeros(2 * INTERP_HALF - 1, complex), u=np.zeros(self.cochlea.n, complex),
-            emitted=-(D + INTERP_HALF), block=np.zeros((0, self.cochlea.n)), n_blocks=0, done=False)
+            emitted=-(D + INTERP_HALF), acc=np.zeros(self.cochlea.n), in_block=0, n_blocks=0, done=False)
 
     @property
     def delay_samples(self) -> int:
@@ -263,11 +263,17 @@ class Stream:
                              "than 6 dB; give a larger peak_db")
         abuf = np.concatenate([st["a_hist"], a])
         Q = INTERP_HALF
-        rows = abuf.size - 2 * Q + 1  # positions p with a[p - Q + 1 .. p + Q] available
-        out = np.zeros((max(rows, 0), c.n), complex)
+        rows = max(abuf.size - 2 * Q + 1, 0)  # positions p with a[p - Q + 1 .. p + Q] available
+        d = st["decim"]
+        # decimated: the kernel sums |z|^2 over blocks itself, from t = 0 on (the first outputs are the filters'
+        # delay), and the full-rate response is never stored
+        out = np.empty((rows if d == 1 else 0, c.n), complex)
+        power = np.empty((0 if d == 1 else rows // d + 1, c.n))
+        tally = np.array([st["in_block"], 0])
         if rows > 0:
             used = np.zeros(rows, dtype=np.int64)
-            args = (abuf, 2 * Q, st["step_counts"], st["W"], st["E"], st["fs"], st["c_h"], st["detune"], out, used)
+            args = (abuf, 2 * Q, st["step_counts"], st["W"], st["E"], st["fs"], st["c_h"], st["detune"], out, used,
+                    d, max(0, -st["emitted"]), power, st["acc"], tally)
             if st["layers"]:  # interleaved chains (the paper's is one): vectorised over each layer
                 # steps summed over the layers in half steps (integers: the same sum in any chunking)
                 st["step_unit"] = 2 * -(-c.n // st["layers"])
@@ -282,12 +288,15 @@ class Stream:
                 raise NotConvergedError(f"the state became non-finite at t = {t:.6g} s, oscillator {j}")
         st["a_hist"] = abuf[abuf.size - (2 * Q - 1):]
         first = st["emitted"]
-        st["emitted"] += out.shape[0]
-        skip = max(0, -first)  # outputs before t = 0 (the filters' delay)
-        out = out[skip:]
-        return self._dataset(out, max(first, 0))
+        st["emitted"] += rows
+        st["in_block"] = int(tally[0])
+        if d == 1:
+            return self._dataset(out[max(0, -first):], max(first, 0))  # outputs before t = 0: the filters' delay
+        return self._dataset(power[: tally[1]], 0)
 
     def _dataset(self, z: np.ndarray, start: int) -> xr.Dataset:
+        """The chunk's Dataset from the response ``z`` from sample ``start`` on, or (decimated) from the sums of
+        ``|z|^2`` over the blocks completed in this chunk (the open block is carried in the state)."""
         st = self._state
         c = self.cochlea
         fs = st["fs"]
@@ -296,12 +305,10 @@ class Stream:
             env = np.abs(z)
             t = (start + np.arange(z.shape[0])) / fs
             data = {"response": (("time", "oscillator"), z, {"long_name": "z_j(t)", "units": AMPLITUDE_UNITS})}
-        else:  # block RMS over decim samples, the incomplete block carried to the next chunk
+        else:  # block RMS over decim samples
             d = st["decim"]
-            power = np.concatenate([st["block"], np.abs(z) ** 2])
-            nb = power.shape[0] // d
-            env = np.sqrt(power[: nb * d].reshape(nb, d, c.n).mean(axis=1))
-            st["block"] = power[nb * d:]
+            nb = z.shape[0]
+            env = np.sqrt(z / d)
             t = ((st["n_blocks"] + np.arange(nb)) * d + 0.5 * (d - 1)) / fs
             st["n_blocks"] += nb
             data = {}

@@ -153,8 +153,22 @@ def plan_sample(rate, fs, c_h, counts, window, weights, Fr, Fi):
     return level
 
 
+@njit(cache=True, nogil=True, inline="always")
+def end_of_sample(acc, tally, power, decim):
+    """After a sample's ``|z_j|^2`` went into ``acc``: count it, and every ``decim`` samples move the block's
+    sums to ``power[tally[1]]`` (``tally``: samples in the open block, blocks written)."""
+    tally[0] += 1
+    if tally[0] == decim:
+        for j in range(acc.size):
+            power[tally[1], j] = acc[j]
+            acc[j] = 0.0
+        tally[0] = 0
+        tally[1] += 1
+
+
 @njit(cache=True, nogil=True)
-def integrate_sampled(u, cf, mu, kappa, feeds, abuf, n_taps, counts, weights, E_levels, fs, c_h, detune, out, used):
+def integrate_sampled(u, cf, mu, kappa, feeds, abuf, n_taps, counts, weights, E_levels, fs, c_h, detune, out, used,
+                      decim, skip, power, acc, tally):
     """Integrate the chain (lab frame, in place on ``u``) through ``R = abuf.size - n_taps + 1`` input samples.
 
     Sample r takes ``m = counts[l]`` steps of ``h = 1 / (m fs)``, the smallest of ``counts`` (increasing) with
@@ -165,8 +179,9 @@ def integrate_sampled(u, cf, mu, kappa, feeds, abuf, n_taps, counts, weights, E_
     ``t_r`` being the time of ``abuf[r + n_taps / 2 - 1]``: the input at ``t_r + k h / 2`` is their product with
     ``weights[l][:, k]`` (band-limited interpolation); ``E_levels[l]`` holds ``exp(w_j (mu_j + i) h / 2)``, to which
     each sample adds the shift ``SHIFT |u_j|^2`` of its start (``lawson_rk4``). The state at each ``t_r`` goes to
-    ``out[r]``, the steps taken to ``used[r]``.
-    Returns the first sample whose steps made a state non-finite, or -1."""
+    ``out[r]`` (``decim == 1``), or, with ``decim > 1``, its ``|u_j|^2`` is summed over blocks of ``decim`` samples
+    from ``r = skip`` on (``end_of_sample``: the full-rate response never goes through memory); the steps taken go to
+    ``used[r]``. Returns the first sample whose steps made a state non-finite, or -1."""
     N = cf.size
     s1 = np.empty(N, dtype=np.complex128)
     s2 = np.empty(N, dtype=np.complex128)
@@ -179,7 +194,12 @@ def integrate_sampled(u, cf, mu, kappa, feeds, abuf, n_taps, counts, weights, E_
     E = np.empty(N, dtype=np.complex128)
     E2 = np.empty(N, dtype=np.complex128)
     for r in range(abuf.size - n_taps + 1):
-        out[r, :] = u
+        if decim == 1:
+            out[r, :] = u
+        elif r >= skip:
+            for j in range(N):
+                acc[j] += u[j].real * u[j].real + u[j].imag * u[j].imag
+            end_of_sample(acc, tally, power, decim)
         centre = abs(abuf[r + Q - 1])  # the input at t_r
         rate = 0.0
         for j in range(N):

@@ -19,7 +19,7 @@ from numba import literally, njit
 
 # (numba's cache of this module does not notice a change to these: after editing chain.py, delete the
 # __pycache__/*.nbi files here too; an install replaces every file and so every cache)
-from .chain import SHIFT, exp_decay, interpolate, oscillator_rate, step_level
+from .chain import SHIFT, end_of_sample, exp_decay, interpolate, oscillator_rate, step_level
 
 #: Lanes a row holds (a layered cochlea of more padded lanes goes to the generic kernel). A constant, so that the
 #: compiler knows the distance between rows; 8 more than a power of two, so that rows do not share cache sets.
@@ -181,7 +181,7 @@ def _plan(need, KP, fs, c_h, counts, half, lo_need):
 
 @njit(cache=True, nogil=True)
 def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_levels, fs, c_h, detune, out, used,
-                      multirate):
+                      decim, skip, power, acc, tally, multirate):
     """``chain.integrate_sampled`` (same arguments) for ``K`` interleaved chains: oscillator j driven by j - K, the
     first K by the input. Without ``multirate`` the same steps and the same result to round-off. With it, each
     sample's basal layers take ``m`` steps and the layers from ``b`` on ``m / 2`` (``_plan``): a layer at half the
@@ -228,8 +228,13 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
     Fi = np.empty(weights.shape[2])
     bad = -1
     for r in range(abuf.size - n_taps + 1):
-        for j in range(N):
-            out[r, j] = complex(S[lane[j]], S[LANES + lane[j]])
+        if decim == 1:
+            for j in range(N):
+                out[r, j] = complex(S[lane[j]], S[LANES + lane[j]])
+        elif r >= skip:
+            for j in range(N):
+                acc[j] += S[lane[j]] * S[lane[j]] + S[LANES + lane[j]] * S[LANES + lane[j]]
+            end_of_sample(acc, tally, power, decim)
         centre = abs(abuf[r + half_taps - 1])  # the input at t_r
         top = _rate(S, KP, NP, centre * centre, kappa * kappa)
         if multirate:
