@@ -309,3 +309,32 @@ def test_any_chunking_equals_the_one_shot_run_with_slower_layers():
     (one, steps_one), (chunked, steps_chunked) = out
     assert steps_one == steps_chunked and steps_one % 1 != 0  # the same plan, with slower layers in it
     np.testing.assert_allclose(chunked, one, rtol=0, atol=1e-12 * np.abs(one).max())
+
+
+def test_a_looser_rtol_takes_longer_steps_and_stays_within_it():
+    """rtol above 1e-4 is not ignored: the step constant grows as rtol^(1/4) (``sound_step_constant``), so rtol =
+    1e-3 and 1e-2 take fewer steps per sample than 1e-4, and the complex response to loud noise and a click stays
+    within rtol of each oscillator's RMS (against rtol = 1e-9), its error growing with rtol. Measured: 1.8e-5,
+    1.8e-4 and 1.6e-3 of the RMS at 11.3, 6.6 and 3.9 steps per sample."""
+    from hopfcochlea.listen import peak_db, sound_step_constant
+    from hopfcochlea.solvers.time_domain import step_size_constant
+
+    assert sound_step_constant(1e-4) == step_size_constant(1e-4) == 0.4
+    assert sound_step_constant(1e-5) == step_size_constant(1e-5)
+    fs = 44100.0
+    c, w = _loud(fs)
+
+    def response(rtol):
+        s = Stream(c, fs, peak_db=peak_db(w), rtol=rtol)
+        parts = [s.process(w.samples), s.finish()]
+        return np.concatenate([p.response.values for p in parts]), s.steps_per_sample
+
+    ref, _ = response(1e-9)
+    rms = np.sqrt(np.mean(np.abs(ref) ** 2, axis=0))
+    err, steps = {}, {}
+    for rtol in (1e-4, 1e-3, 1e-2):
+        z, steps[rtol] = response(rtol)
+        err[rtol] = np.max(np.sqrt(np.mean(np.abs(z - ref) ** 2, axis=0)) / rms)
+        assert err[rtol] <= rtol
+    assert err[1e-4] < err[1e-3] < err[1e-2]
+    assert steps[1e-3] < 0.75 * steps[1e-4] and steps[1e-2] < 0.45 * steps[1e-4]

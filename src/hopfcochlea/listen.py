@@ -126,7 +126,17 @@ def substeps(cochlea: Cochlea, sample_rate_hz: float, peak_amplitude: float, rto
     w = cochlea.cf_rad_s
     # the fastest non-exact rate: the detuning plus the nonlinear rate, as in the two-tone engine
     rate = float(np.max(detuning(w, sample_rate_hz, real_input) + w * (np.abs(cochlea.mu) + 3.0 * x)))
-    return max(1, int(np.ceil(rate / (sample_rate_hz * step_size_constant(rtol)))))
+    return max(1, int(np.ceil(rate / (sample_rate_hz * sound_step_constant(rtol)))))
+
+
+def sound_step_constant(rtol: float) -> float:
+    """``c_h = h Lambda`` of the sound engine: the two-tone engine's ``step_size_constant`` up to rtol = 1e-4
+    (0.4 there, its cap), and ``0.4 (rtol / 1e-4)^(1/4)`` above, so that a looser tolerance takes longer steps
+    (RK4's error ~ (h Lambda)^4). On 70 dB SPL noise through the 100-channel ``listen`` cochlea the worst
+    oscillator's RMS error was 1.4e-5 at c_h = 0.4, 6.3e-5 at 0.6, 2.0e-4 at 0.84 and 6.2e-4 at 1.2 (rtol = 1e-2
+    gives 1.26), rtol / 7 to rtol / 13; under 80 dB noise and a 95 dB click, from a stream's start, 1.8e-5,
+    1.8e-4 and 1.6e-3 at rtol = 1e-4, 1e-3 and 1e-2 (tested; docs/numerics.md Sec. 4.7)."""
+    return step_size_constant(rtol) if rtol <= 1e-4 else float(0.4 * (rtol / 1e-4) ** 0.25)
 
 
 def step_counts(m_max: int) -> np.ndarray:
@@ -203,7 +213,7 @@ class Stream:
         D = 0 if analytic is None else analytic.delay
         self._state.update(
             fs=fs, m=m, step_counts=steps, layers=layers, analytic=analytic, D=D, W=W, E=E, detune=detune,
-            multirate=lanes >= MULTIRATE_LANES, step_unit=1, c_h=step_size_constant(self.rtol), steps=0, samples=0,
+            multirate=lanes >= MULTIRATE_LANES, step_unit=1, c_h=sound_step_constant(self.rtol), steps=0, samples=0,
             peak=peak, decim=decim,
             a_hist=np.zeros(2 * INTERP_HALF - 1, complex), u=np.zeros(self.cochlea.n, complex),
             emitted=-(D + INTERP_HALF), acc=np.zeros(self.cochlea.n), in_block=0, n_blocks=0, done=False)
