@@ -3,9 +3,10 @@
     python benchmarks/bench_listen.py [--seconds 1.0]
 
 Real-time factor (seconds of audio per second of compute, one process, best of 3; each stream primed with 0.5 s of
-the noise before the timing) on 44.1 kHz white noise at 70 dB SPL for the paper chain (N = 10) and Greenwood
-cochleae of N = 100, 300, 1000 channels as N/10 interleaved chains, the scaling exponent in N, the saturated single
-100-section chain as a stress figure, the generic kernel on the 100-channel cochlea as the same run's baseline, and
+the noise before the timing; envelope decimated to 1050 Hz) on 44.1 kHz white noise at 70 dB SPL for the paper
+chain (N = 10) and Greenwood cochleae of N = 100, 300, 1000 channels as N/10 interleaved chains, the scaling
+exponent in N, the saturated single 100-section chain as a stress figure, the generic kernel on the 100-channel
+cochlea as the same run's baseline, the same cochlea with its full-rate response and at rtol = 1e-3 and 1e-2, and
 the peak memory of a 10x longer input with decimated output (fresh processes): through ``Stream`` and through
 ``hopfcochlea listen`` on a WAV file, writing the netCDF file and the cochleagram.
 """
@@ -33,17 +34,19 @@ FS = 44100.0
 PRIME_S = 0.5
 
 
-def rtf(cochlea: hc.Cochlea, seconds: float, generic: bool = False, repeats: int = 3) -> tuple[float, float]:
+def rtf(cochlea: hc.Cochlea, seconds: float, generic: bool = False, repeats: int = 3, rtol: float = 1e-4,
+        output_rate_hz: float | None = 1050.0) -> tuple[float, float]:
     """Seconds of audio per second of compute, the best of ``repeats`` runs (the shared machine only ever slows a
     run down), and the mean steps per sample of the timed part. Each run primes its stream with ``PRIME_S`` of
     the noise (which also compiles), then times the next ``seconds``. ``generic``: the complex-valued kernel of
-    ``solvers.chain`` even where the cochlea is layered chains (the baseline of ``solvers.layered``)."""
+    ``solvers.chain`` even where the cochlea is layered chains (the baseline of ``solvers.layered``). The envelope
+    is decimated to ``output_rate_hz`` (None: the full-rate complex response, ``listen``'s default)."""
     w = hc.Waveform.noise(70.0, PRIME_S + seconds, FS, seed=0)
     n0 = int(PRIME_S * FS)
     peak = float(20 * np.log10(np.abs(w.samples).max() / 1e-4)) + 6.0
     best, steps = 0.0, 0.0
     for _ in range(repeats):
-        s = Stream(cochlea, FS, peak_db=peak, output_rate_hz=1050.0)
+        s = Stream(cochlea, FS, peak_db=peak, output_rate_hz=output_rate_hz, rtol=rtol)
         if generic:
             s._state["layers"] = 0
         s.process(w.samples[:n0])
@@ -95,8 +98,14 @@ def main() -> None:
             times.append(1.0 / r)
         r, m = rtf(hc.Cochlea.greenwood(100), opts.seconds)
         rows.append(("N = 100 as one chain (saturated, ~370 dB of small-signal gain)", r, m))
-        r, m = rtf(hc.Cochlea.greenwood(100, chains=10), opts.seconds, generic=True)
+        default = hc.Cochlea.greenwood(100, chains=10)
+        r, m = rtf(default, opts.seconds, generic=True)
         rows.append(("N = 100 (10 chains), the generic complex-valued kernel (baseline, same run)", r, m))
+        r, m = rtf(default, opts.seconds, output_rate_hz=None)
+        rows.append(("N = 100 (10 chains), full-rate complex response (no decimation)", r, m))
+        for rtol in (1e-3, 1e-2):
+            r, m = rtf(default, opts.seconds, rtol=rtol)
+            rows.append((f"N = 100 (10 chains), rtol = {rtol:g}", r, m))
     expo = np.polyfit(np.log(ns[1:]), np.log(times[1:]), 1)[0]
     print(f"44.1 kHz white noise at 70 dB SPL, {opts.seconds:g} s per measurement after {PRIME_S:g} s\n")
     print("| cochlea | real-time factor | mean steps per sample |\n|---|---|---|")

@@ -41,6 +41,18 @@ def test_listen_writes_the_dataset_the_cochleagram_and_a_summary(tmp_path, sine_
     np.testing.assert_allclose(settled, exact, rtol=1e-4)
 
 
+def test_a_looser_rtol_takes_fewer_steps(sine_wav, capsys):
+    """``--rtol`` reaches the engine: 1e-2 takes fewer than half the steps per sample of the default 1e-4 (its
+    accuracy: ``test_listen.test_a_looser_rtol_takes_longer_steps_and_stays_within_it``)."""
+    steps = {}
+    for rtol in ("1e-4", "1e-2"):
+        code, stdout, err = run(["listen", str(sine_wav), "--n", "12", "--low-hz", "300", "--high-hz", "6000",
+                                 "--chains", "3", "--rtol", rtol, "--json"], capsys)
+        assert code == 0, err
+        steps[rtol] = json.loads(stdout)["steps_per_sample"]
+    assert steps["1e-2"] < 0.5 * steps["1e-4"]
+
+
 def _bad(tmp_path, kind):
     p = tmp_path / "in.wav"
     if kind == "missing":
@@ -82,6 +94,7 @@ def _bad(tmp_path, kind):
     ("good", ["--output-rate-hz", "3000"], "--output-rate-hz"), ("good", ["--output-rate-hz", "0"], "--output-rate-hz"),
     ("tiny", ["--output-rate-hz", "100"], "no output"), ("cut flac", [], "in.flac"),
     ("good", ["--cf-map", "paper"], "--n: does not apply to --cf-map paper"),
+    ("good", ["--rtol", "0.1"], "--rtol"), ("good", ["--rtol", "nan"], "--rtol"),
 ])
 def test_bad_input_is_one_line_exit_2_and_no_file(tmp_path, capsys, kind, extra, says):
     out, png = tmp_path / "o.nc", tmp_path / "o.png"

@@ -21,7 +21,8 @@ class CfMap(StrEnum):
 
 #: listen_file's argument names in its errors, as the options of this command
 OPTION_NAMES = {"level_db": "--level-db", "full_scale_db": "--full-scale-db", "output_rate_hz": "--output-rate-hz",
-                "channel": "--channel", "out": "--out", "level_db and full_scale_db": "--level-db and --full-scale-db"}
+                "channel": "--channel", "out": "--out", "level_db and full_scale_db": "--level-db and --full-scale-db",
+                "rtol": "--rtol"}
 
 
 def _channel(text: str | None):
@@ -82,6 +83,8 @@ def listen(
                                              "[default: -0.05]")] = None,
     output_rate_hz: Annotated[float | None, typer.Option("--output-rate-hz", help="envelope as block RMS at this "
                                                          "rate (must divide the sample rate)")] = None,
+    rtol: Annotated[float, typer.Option("--rtol", help="relative tolerance of the integration, 1e-10..1e-2 "
+                                        "(looser is faster: the step grows as rtol^(1/4))")] = 1e-4,
     out: Annotated[Path | None, typer.Option("--out", help="netCDF file of the result")] = None,
     plot: Annotated[Path | None, typer.Option("--plot", help="PNG cochleagram")] = None,
     as_json: JSON_OPT = False,
@@ -99,7 +102,7 @@ def listen(
     cochlea = _cochlea(cf_map, n, low_hz, high_hz, chains, mu)
     res = named(lambda: listen_file(path, cochlea, channel=_channel(channel), level_db=level_db,
                                     full_scale_db=full_scale_db, output_rate_hz=output_rate_hz, out=out,
-                                    progress=_long_sound(path)), OPTION_NAMES)
+                                    progress=_long_sound(path), rtol=rtol), OPTION_NAMES)
     written = [res.written] if res.written is not None else []
     if plot is not None:
         from . import cochleagram
