@@ -89,6 +89,64 @@ def reproduce_time(args: list[str], cache: str) -> float:
         return time.perf_counter() - t
 
 
+def map_anatomy(c: Cochlea, lev: np.ndarray, ratios: np.ndarray) -> list:
+    """Where the 17 x 17 x 21 distortion map's time goes: its time inside the compiled Newton kernel, and the
+    floor of one LU factorisation (LAPACK dgetrf, one thread) per (point, oscillator) at the K it ends with; and
+    the kernel's first compilation in a fresh process with an empty numba cache."""
+    from scipy.linalg.lapack import dgetrf
+    from threadpoolctl import threadpool_limits
+
+    from hopfcochlea.protocols.distortion import distortion
+    from hopfcochlea.solvers import hb_kernel
+    from hopfcochlea.steady import solve_points
+
+    spent = [0.0]
+    inner = hb_kernel.newton_compiled
+
+    def timed(*args):
+        t0 = time.perf_counter()
+        out = inner(*args)
+        spent[0] += time.perf_counter() - t0
+        return out
+
+    hb._kernel.cache_clear()
+    hb_kernel.newton_compiled = timed
+    try:
+        t0 = time.perf_counter()
+        distortion(c, 5, ratios, lev, lev, optimal_ratio=False)
+        total = time.perf_counter() - t0
+    finally:
+        hb_kernel.newton_compiled = inner
+        hb._kernel.cache_clear()
+    R, L1, L2 = (x.ravel() for x in np.meshgrid(ratios, lev, lev, indexing="ij"))
+    w2 = float(c.cf_rad_s[4])
+    k = solve_points(c, w2 / R, w2 - w2 / R, db_spl_to_amplitude(L1).astype(complex),
+                     db_spl_to_amplitude(L2).astype(complex), stability="none", components=np.array([-1]))
+    k = k["n_harmonics"].ravel()
+    floor = 0.0
+    with threadpool_limits(1):
+        for K in np.unique(k):
+            n = 2 * (2 * int(K) + 1)
+            A = np.asfortranarray(np.random.default_rng(0).random((n, n)) + n * np.eye(n))
+            reps = max(3, int(2e7 / n**3))
+            t0 = time.perf_counter()
+            for _ in range(reps):
+                dgetrf(A)
+            floor += np.sum(k == K) * (time.perf_counter() - t0) / reps
+    with tempfile.TemporaryDirectory() as cache:
+        code = ("import time, numpy as np; t = time.perf_counter(); from hopfcochlea.solvers import hb_kernel as k;"
+                "a = np.full((1, 9), -0.05 + 0.5j); f = np.zeros((1, 9), complex); f[0, 4] = 1e-3;"
+                "k.newton_compiled(np.zeros((1, 9), complex), f, a, 1e-14, 60, False, 3, 0.25);"
+                "print(time.perf_counter() - t)")
+        compile_s = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                                         env=dict(os.environ, NUMBA_CACHE_DIR=cache)).stdout.split()[-1])
+    return [(f"  of which in the compiled Newton kernel ({total:.3g} s this run)", spent[0],
+             f"{spent[0] / total:.0%}"),
+            ("  floor: one LU (dgetrf, 1 thread) per (point, oscillator) at its final K", floor,
+             f"{k.size} solves"),
+            ("the compiled Newton kernel's first compilation (empty numba cache)", compile_s, "once per machine")]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--skip-ivp", action="store_true", help="skip the (slow) solve_ivp reference")
@@ -154,6 +212,7 @@ def main() -> None:
                                "lev = np.arange(0.0, 81.0, 5.0); distortion(hc.Cochlea.paper(), 5, "
                                "np.linspace(1.05, 1.5, 21), lev, lev, optimal_ratio=False)", "0")
     rows.append(("the 17 x 17 x 21 distortion map in a fresh process", t, f"peak RSS {peak:.0f} MiB"))
+    rows += map_anatomy(c, lev, ratios)
     with tempfile.TemporaryDirectory() as where:
         t_char = best_of(lambda: subprocess.run([str(Path(sys.executable).with_name("hopfcochlea")), "characterize",
                                                  "--out", where], check=True, capture_output=True), 2)

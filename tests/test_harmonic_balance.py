@@ -127,7 +127,8 @@ def test_doubling_k_changes_nothing(ratio, level):
 def test_k_follows_the_spectrum_it_needs():
     """Loud two-tone points (distortion-map primaries, up to 80 dB SPL): the K each oscillator is solved at holds
     every harmonic above 1e-15 of its largest, and is at most 1.6 times that extent (the estimate's margin, 1.15,
-    times the quarter-octave rounding, 1.25, and a few harmonics) plus 8: measured on a reference spectrum solved
+    times the quarter-octave rounding, 1.25) plus 8 (a point starts at its input's own extent, above 1e-16 of the
+    input's largest, which can exceed the response's by a few harmonics): measured on a reference spectrum solved
     at K = 512. Doubling from 4 used up to twice the extent (and 8 times the LU work)."""
     c = Cochlea.paper()
     w2 = float(c.cf_rad_s[4])
@@ -462,6 +463,8 @@ def test_compiled_newton_equals_the_numpy_newton(monkeypatch, K):
     monkeypatch.setattr(hb, "COMPILED_WORK", np.inf)
     ref = hb.newton(start, F, a)
     np.testing.assert_array_equal(got[3], ref[3])
+    if K < 128:  # (KRYLOV_K) the same iteration, step for step (at 128 the numpy path takes GMRES directions)
+        assert np.all(np.abs(got[2] - ref[2]) <= 1)
     assert list(ref[3][-2:]) == [Status.SINGULAR_JACOBIAN, Status.NON_FINITE]
     ok = ref[3] == Status.OK
     assert ok.sum() == F.shape[0] - 2
@@ -469,14 +472,38 @@ def test_compiled_newton_equals_the_numpy_newton(monkeypatch, K):
     assert np.all(got[1][ok] <= hb.TOL * np.abs(F[ok]).max(axis=1))
 
 
-def test_the_paper_grids_compile_nothing(monkeypatch):
-    """The Fig. 3 grid (1 dB steps, what ``hopfcochlea reproduce`` solves) stays on the numpy path: no batch
-    reaches ``COMPILED_WORK``, so a first run pays no compilation for harmonic balance."""
-    from hopfcochlea.solvers import hb_kernel
+def test_the_paper_grids_compile_nothing(monkeypatch, tmp_path):
+    """Every harmonic-balance solve of ``hopfcochlea reproduce`` (1 dB steps: Figs. 1B, 2, 3, the theory and the
+    distortion-product growth) stays on the numpy path: no batch reaches ``COMPILED_WORK``, so a first run pays
+    no compilation for harmonic balance."""
+    from hopfcochlea.experiments import reproduce
 
     def refuse(*args):
         raise AssertionError("compiled kernel called")
 
-    monkeypatch.setattr(hb_kernel, "newton_compiled", refuse)
-    ds = steady_state(Cochlea.paper(), TwoTone(30.0, np.arange(30.0, 101.0, 1.0), [8.0, 4.0, 0.25, 0.125]))
-    assert bool(ds.converged.all())
+    monkeypatch.setattr(hb, "_kernel", lambda: refuse)
+    res: dict = {}
+    for step in reproduce.steps(Cochlea.paper(), np.arange(30.0, 101.0, 1.0), "hb"):
+        if step.name not in ("schematics", "report"):
+            step.run(res, tmp_path, lambda *args: None)
+    assert {"fig1b", "fig3", "fig2", "dp_growth"} <= set(res)
+
+
+def test_concurrent_solves_restore_the_blas_threads(monkeypatch):
+    """The kernel's one-BLAS-thread limit is process-wide: two solves in threads at once share it, and the BLAS's
+    own thread counts are back afterwards whatever order the solves end in."""
+    import threading
+
+    from threadpoolctl import threadpool_info
+
+    before = [x["num_threads"] for x in threadpool_info()]
+    monkeypatch.setattr(hb, "COMPILED_WORK", 0.0)
+    start, F, a = _strong_points(20)
+    out = []
+    threads = [threading.Thread(target=lambda k=k: out.append(hb.newton(start[k:], F[k:], a[k:]))) for k in (0, 4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(out) == 2 and all(np.all(o[3] == Status.OK) for o in out)
+    assert [x["num_threads"] for x in threadpool_info()] == before

@@ -146,11 +146,12 @@ def test_decimation_in_the_kernel_in_any_chunking(generic):
     d = 16
     nb = full.sizes["time"] // d
     blocks = np.sqrt((np.abs(full.response.values[: nb * d]) ** 2).reshape(nb, d, c.n).mean(axis=1))
-    for sizes in ([w.n_samples], [1, 1, 2, 3, *np.random.default_rng(3).integers(1, 90, 300)]):
+    for sizes in ([w.n_samples], [1, 0, 1, 2, 3, *np.random.default_rng(3).integers(0, 90, 300)]):
         stream = Stream(c, FS, peak_db=peak_db(w), output_rate_hz=FS / d)
         if generic:
             stream._state["layers"] = 0
         parts = _feed(stream, w.samples, sizes)
+        assert all(p.envelope.dtype == np.float64 for p in parts)  # an empty chunk too
         env = np.concatenate([p.envelope.values for p in parts])
         np.testing.assert_allclose(env, blocks, rtol=1e-12)
         t = np.concatenate([p.time_s.values for p in parts])
@@ -320,7 +321,7 @@ def test_a_looser_rtol_takes_longer_steps_and_stays_within_it():
     from hopfcochlea.solvers.time_domain import step_size_constant
 
     assert sound_step_constant(1e-4) == step_size_constant(1e-4) == 0.4
-    assert sound_step_constant(1e-5) == step_size_constant(1e-5)
+    assert sound_step_constant(1e-2) == pytest.approx(0.4 * 100 ** 0.25)  # 1.26, inside RK4's stability (2.8)
     fs = 44100.0
     c, w = _loud(fs)
 

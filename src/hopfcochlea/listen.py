@@ -135,7 +135,7 @@ def sound_step_constant(rtol: float) -> float:
     (RK4's error ~ (h Lambda)^4). On 70 dB SPL noise through the 100-channel ``listen`` cochlea the worst
     oscillator's RMS error was 1.4e-5 at c_h = 0.4, 6.3e-5 at 0.6, 2.0e-4 at 0.84 and 6.2e-4 at 1.2 (rtol = 1e-2
     gives 1.26), rtol / 7 to rtol / 13; under 80 dB noise and a 95 dB click, from a stream's start, 1.8e-5,
-    1.8e-4 and 1.6e-3 at rtol = 1e-4, 1e-3 and 1e-2 (tested; docs/numerics.md Sec. 4.7)."""
+    1.8e-4 and 1.6e-3 at rtol = 1e-4, 1e-3 and 1e-2, rtol / 5 to rtol / 6 (tested; docs/numerics.md Sec. 4.7)."""
     return step_size_constant(rtol) if rtol <= 1e-4 else float(0.4 * (rtol / 1e-4) ** 0.25)
 
 
@@ -248,7 +248,8 @@ class Stream:
         if not np.all(np.isfinite(x)):
             raise InputError(f"chunk: {int((~np.isfinite(x)).sum())} non-finite sample(s)")
         if x.size == 0:
-            return self._dataset(np.zeros((0, self.cochlea.n), complex), max(st["emitted"], 0))
+            empty = np.zeros((0, self.cochlea.n), complex if st["decim"] == 1 else float)  # (block sums: real)
+            return self._dataset(empty, max(st["emitted"], 0))
         return self._run(x)
 
     def finish(self) -> xr.Dataset:

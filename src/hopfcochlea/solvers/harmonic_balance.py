@@ -32,7 +32,9 @@ stacked matrices built in blocks of bounded size and the LU factors kept for cho
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
+from functools import lru_cache
 
 import numpy as np
 
@@ -45,6 +47,9 @@ from .hb_directions import CHORD_CONTRACTION, CHORD_K, Directions, stacked
 TOL, TOL_K, MAX_ITER = 1e-14, 1e-15, 60
 #: Steps in all, per MAX_ITER Newton steps, when chord steps are taken.
 CHORD_BUDGET = 3
+#: Backtracking halvings of a step before a point counts as stagnated; a stagnated point is converged if its
+#: residual is within STAGNATION of the tolerance (rounding level), else newton_failed (both Newton paths).
+HALVINGS, STAGNATION = 30, 1e3
 #: Bytes of stacked Newton matrices built at once (bounds the memory of large grids).
 BLOCK_BYTES = 64 * 2**20
 #: The next K holds the out-of-band estimate's extent above TOL_K times this (the estimate, one Jacobi step
@@ -52,11 +57,13 @@ BLOCK_BYTES = 64 * 2**20
 EXTENT_MARGIN = 1.15
 #: A batch at K <= COMPILED_K goes to the compiled kernel (``hb_kernel``) when its points times the cube of the
 #: Newton matrix's size reach COMPILED_WORK: 1700 points at K = 4, one at K = 64. The paper's grids stay below it
-#: (3.6e6 at most in ``hopfcochlea reproduce``: K <= 12), so their first run compiles nothing; the kernel's first
-#: compilation costs 3.5 s, once. Above COMPILED_K the numpy path's GMRES directions pay (an LU of 2(2K+1)^2).
+#: (3.6e6 at most in ``hopfcochlea reproduce``: K <= 12; tested), so their first run compiles nothing; the kernel
+#: compiles once per machine (3.6 s here, ``bench_steady.py``). Up to K = 256 its LU beat the numpy path's GMRES
+#: directions on the distortion map (2.0 s against 2.6 s at K = 128-256, one run each); above, GMRES is kept.
 COMPILED_WORK, COMPILED_K = 1e7, 256
 #: ``products`` goes point by point when there are at most this many points per coefficient.
 ROW_FACTOR = 8
+#: Transient per-point states of a Newton iteration (never returned).
 _UNDECIDED, _POLISH = -1, -2
 
 
@@ -89,6 +96,19 @@ def products(c: np.ndarray, centre: bool = False) -> tuple[np.ndarray, np.ndarra
     return P, S, (Q[:, n2 - 1 : 2 * n2 - 1] if centre else Q)
 
 
+@lru_cache(maxsize=1)
+def _kernel() -> Callable | None:
+    """``hb_kernel.newton_compiled``, imported (numba) on first use; None, with a warning, if this numba lacks the
+    LAPACK binding it uses (then every batch takes the numpy path: slower, the same states)."""
+    try:
+        from .hb_kernel import newton_compiled
+    except (ImportError, AttributeError) as exc:  # numba's internal LAPACK binding moved
+        warnings.warn(f"harmonic balance: the compiled Newton kernel is unavailable ({exc}); using numpy",
+                      RuntimeWarning, stacklevel=3)
+        return None
+    return newton_compiled
+
+
 def _residual(c, a, F):
     P, S, Q = products(c, centre=True)
     return a * c + Q - F, P, S
@@ -109,10 +129,8 @@ def newton(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float = TOL,
     NON_FINITE per point. Iterations count chord steps too.
     """
     B, n2 = c.shape
-    if (n2 - 1) // 2 <= COMPILED_K and B * (2 * n2) ** 3 >= COMPILED_WORK:
-        from .hb_kernel import newton_compiled  # numba: compiled (once, cached) only for batches that repay it
-
-        return newton_compiled(c, F, a, tol, max_iter, (n2 - 1) // 2 >= CHORD_K, CHORD_BUDGET, CHORD_CONTRACTION)
+    if (n2 - 1) // 2 <= COMPILED_K and B * (2 * n2) ** 3 >= COMPILED_WORK and (kernel := _kernel()) is not None:
+        return kernel(c, F, a, tol, max_iter, (n2 - 1) // 2 >= CHORD_K, CHORD_BUDGET, CHORD_CONTRACTION)
     c = c.copy()
     R, P, S = _residual(c, a, F)
     rn = np.max(np.abs(R), axis=1)
@@ -151,7 +169,7 @@ def newton(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float = TOL,
             dc = sol[:, :n2] + 1j * sol[:, n2:]
             step = np.ones(idx.size)
             todo = np.ones(idx.size, bool)
-            for _ in range(30):  # backtracking: never accept a step that raises the residual (a polishing step
+            for _ in range(HALVINGS):  # backtracking: never accept a step that raises the residual (a polishing step
                 # at rounding level is accepted if it does not raise it)
                 if not todo.any():
                     break
@@ -174,7 +192,7 @@ def newton(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float = TOL,
                 step[t[~acc]] *= 0.5
             # no decrease possible: stagnation at rounding level is convergence, anything else a failure
             stuck = idx[todo]
-            status[stuck] = np.where(rn[stuck] <= 1e3 * tol * scale[stuck], OK, NEWTON_FAILED)
+            status[stuck] = np.where(rn[stuck] <= STAGNATION * tol * scale[stuck], OK, NEWTON_FAILED)
     status[status == _POLISH] = OK
     left = status == _UNDECIDED
     status[left] = np.where(rn[left] <= tol * scale[left], OK, NEWTON_FAILED)
@@ -197,9 +215,10 @@ def out_of_band(c: np.ndarray, F: np.ndarray, a_wide: np.ndarray) -> tuple[np.nd
 
 
 def harmonic_size(k: np.ndarray, K_min: int, K_max: int) -> np.ndarray:
-    """The truncation K to solve at for a wanted extent ``k`` (array): ``k`` itself up to 8, above that ``k``
-    rounded up to a quarter of its octave (10, 12, 14, 16, 20, ...: at most 25 % more harmonics than wanted, and
-    few enough distinct sizes for the points at one size to be solved together), within [K_min, K_max]."""
+    """The truncation K to solve at for a wanted extent ``k`` (array; docs/numerics.md Sec. 3.4): ``k`` itself up
+    to 8, above that ``k`` rounded up to a quarter of its octave (10, 12, 14, 16, 20, ...: at most 25 % more
+    harmonics than wanted, and few enough distinct sizes for the points at one size to be solved together), within
+    [K_min, K_max]."""
     k = np.clip(np.asarray(k, dtype=np.int64), K_min, K_max)
     step = 2 ** np.maximum(np.floor(np.log2(np.maximum(k, 1))).astype(np.int64) - 2, 0)  # 1 up to 7
     return np.minimum(-(-k // step) * step, K_max)

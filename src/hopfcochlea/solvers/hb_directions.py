@@ -1,7 +1,9 @@
 """Newton directions for harmonic balance (docs/numerics.md Sec. 3.2): the linear solves of a Newton step.
 
 The step ``dc`` solves ``J1 dc + J2 conj(dc) = -R`` with ``J1[n,m] = a_n delta_nm + 2 P_{n-m}`` and
-``J2[n,m] = S_{n+m}``, as a real system of size 2(2K+1) in ``dc = x + i y``. How it is solved depends on K:
+``J2[n,m] = S_{n+m}``, as a real system of size 2(2K+1) in ``dc = x + i y``. These are the numpy path's
+directions, for the batches below ``harmonic_balance.COMPILED_WORK`` and for K above ``COMPILED_K`` (the rest
+runs in ``hb_kernel``, LU and chord steps compiled). How it is solved depends on K:
 
 * ``K < CHORD_K``: all points at once by LAPACK (stacked ``numpy.linalg.solve``), a fresh matrix every step;
 * ``CHORD_K <= K < KRYLOV_K``: each point's LU factors (``getrf``) are kept while the steps they give (chord

@@ -8,14 +8,17 @@ code: no per-point Python work, which at K = 16-112 cost more than the factorisa
 LAPACK's ``dgetrf`` through numba's own binding (an external symbol, so the kernel is cached like the
 time-domain ones); the triangular solves are written out (column-major, so their inner loops are contiguous).
 The rows are split over the cores, with one BLAS thread per kernel thread (``threadpoolctl``): two kernel threads
-each running a two-thread LU made the 17 x 17 x 21 distortion map 1.3x slower.
+each running a two-thread LU made the 17 x 17 x 21 distortion map 1.3x slower (16.3 s against 12.4 s, one run each).
 
-The kernel compiles (numba, cached) on first use, 3.5 s; ``harmonic_balance.newton`` therefore uses it only for
+The kernel compiles (numba, cached) on first use, 3.6 s; ``harmonic_balance.newton`` therefore uses it only for
 batches whose LU work reaches ``COMPILED_WORK``, and the paper's own grids stay on the numpy path.
 """
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import lru_cache
 
 import numpy as np
@@ -25,12 +28,10 @@ from threadpoolctl import ThreadpoolController
 
 from ..status import NEWTON_FAILED, NON_FINITE, OK, SINGULAR_JACOBIAN
 from .coefficients import cores, threaded
+from .harmonic_balance import _POLISH, _UNDECIDED, HALVINGS, STAGNATION
 
 _getrf = _LAPACK().numba_xxgetrf(types.float64)  # numba's LAPACK binding: an external symbol, so cacheable
 _DOUBLE = ord("d")
-_UNDECIDED, _POLISH = -1, -2
-#: Backtracking halvings before a point counts as stagnated (as in ``harmonic_balance.newton``).
-HALVINGS = 30
 
 
 @njit(cache=True, nogil=True)
@@ -57,7 +58,8 @@ def _products(c, P, S, Q):
 
 @njit(cache=True, nogil=True)
 def _residual(c, a, F, P, S, Q, R):
-    """R = a c + (|u|^2 u) - F; returns max |R| (P, S, Q filled)."""
+    """R = a c + (|u|^2 u) - F; returns max |R|, NaN if any component is not finite (as numpy's max gives), with
+    P, S, Q filled."""
     _products(c, P, S, Q)
     worst, finite = 0.0, True
     for i in range(c.size):
@@ -65,7 +67,7 @@ def _residual(c, a, F, P, S, Q, R):
         r = abs(R[i])
         finite &= np.isfinite(r)  # max() would pass over a NaN
         worst = max(worst, r)
-    return worst if finite else np.inf
+    return worst if finite else np.nan
 
 
 @njit(cache=True, nogil=True)
@@ -179,7 +181,7 @@ def _newton_rows(c, F, a, tol, max_iter, chord, budget, contraction, rn_out, it_
             if accepted:
                 continue
             # no decrease possible: stagnation at rounding level is convergence, anything else a failure
-            status = OK if rn <= 1e3 * tol * scale else NEWTON_FAILED
+            status = OK if rn <= STAGNATION * tol * scale else NEWTON_FAILED
             break
         if status == _POLISH:
             status = OK
@@ -191,8 +193,8 @@ def _newton_rows(c, F, a, tol, max_iter, chord, budget, contraction, rn_out, it_
 def newton_compiled(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float, max_iter: int, chord: bool,
                     budget: int, contraction: float) -> tuple[np.ndarray, ...]:
     """``harmonic_balance.newton`` for stacked points (rows of ``c``, ``F``, ``a``), each point's iteration in
-    the compiled kernel, the rows split over the cores (the kernel releases the GIL). Returns
-    (c, residual max|R|, iterations, status)."""
+    the compiled kernel, the rows split over the cores (the kernel releases the GIL; docs/numerics.md Sec. 3.2).
+    Returns (c, residual max|R|, iterations, status)."""
     c = np.ascontiguousarray(c, dtype=complex).copy()
     F = np.ascontiguousarray(F, dtype=complex)
     a = np.ascontiguousarray(a, dtype=complex)
@@ -204,11 +206,39 @@ def newton_compiled(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float, max
         sl = slice(int(rows[0]), int(rows[-1]) + 1)
         _newton_rows(c[sl], F[sl], a[sl], tol, max_iter, chord, budget, contraction, rn[sl], it[sl], st[sl])
 
-    with _blas().limit(limits=1, user_api="blas"):  # one BLAS thread per kernel thread: no oversubscription
-        threaded(work, [p for p in parts if p.size])
+    parts = [p for p in parts if p.size]
+    with _one_blas_thread(min(len(parts), cores()) > 1):
+        threaded(work, parts)
     return c, rn, it, st
 
 
 @lru_cache(maxsize=1)
 def _blas() -> ThreadpoolController:
+    """The BLAS libraries loaded (scipy's, which LAPACK's getrf here is, and numpy's): found once, 3 ms."""
     return ThreadpoolController()
+
+
+_LIMIT = threading.Lock()
+_LIMITED: list = [0, None]  # kernel calls inside the limit, and the limiter that restores the BLAS's threads
+
+
+@contextmanager
+def _one_blas_thread(active: bool) -> Iterator[None]:
+    """One BLAS thread while kernel threads run (``active``): two kernel threads each running a two-thread LU
+    oversubscribe the cores. The BLAS's thread count is process-wide, so concurrent calls share one limit, set by
+    the first and restored by the last (in any order of their ends)."""
+    if not active:
+        yield
+        return
+    with _LIMIT:
+        if _LIMITED[0] == 0:
+            _LIMITED[1] = _blas().limit(limits=1, user_api="blas")
+        _LIMITED[0] += 1
+    try:
+        yield
+    finally:
+        with _LIMIT:
+            _LIMITED[0] -= 1
+            if _LIMITED[0] == 0:
+                _LIMITED[1].restore_original_limits()
+                _LIMITED[1] = None
