@@ -238,14 +238,16 @@ def test_memory_follows_the_harmonics_used():
     import subprocess
     import sys
 
-    code = ("import numpy as np, resource, hopfcochlea as hc;"
+    code = ("import numpy as np, hopfcochlea as hc;"
             "ds = hc.steady_state(hc.Cochlea.paper(), hc.TwoTone(30, np.linspace(30, 100, 40), "
             "np.geomspace(0.1, 10, 41)[np.r_[0:20, 21:41]]), strict=False);"
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, ds.sizes['component'])")
+            "print([int(x.split()[1]) for x in open('/proc/self/status') if x.startswith('VmHWM')][0],"
+            "ds.sizes['component'])")  # VmHWM: ru_maxrss would carry the pytest worker's own peak across exec
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     rss_kb, n_comp = (int(v) for v in out.stdout.split())
-    assert rss_kb < 600_000, rss_kb  # measured 156 MB here; K_max-sized Newton matrices would need ~13 GB
+    assert rss_kb < 600_000, rss_kb  # measured 246 MB (300 MB compiling the kernel); K_max-sized Newton matrices
+    # would need ~13 GB
     assert n_comp <= 2 * 64 + 1
 
 
