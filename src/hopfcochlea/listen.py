@@ -199,9 +199,9 @@ class Stream:
         m_max = substeps(self.cochlea, fs, peak, self.rtol, real_input=self.input == "real")
         steps = step_counts(m_max)
         m = int(steps[-1])
-        W = np.zeros((steps.size, 2 * INTERP_HALF, 2 * m))
+        W = np.zeros((steps.size, 2 * m, 2 * INTERP_HALF))  # (level, half step, tap): a dot product per half step
         for lev, k in enumerate(steps):
-            W[lev, :, : 2 * k] = interpolator(int(k))
+            W[lev, : 2 * k] = interpolator(int(k)).T
         w = self.cochlea.cf_rad_s
         detune = detuning(w, fs, self.input == "real")
         E = np.exp(np.outer(0.5 / (fs * steps), w * (self.cochlea.mu + 1j)))

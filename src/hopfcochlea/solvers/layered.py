@@ -19,7 +19,7 @@ from numba import literally, njit
 
 # (numba's cache of this module does not notice a change to these: after editing chain.py, delete the
 # __pycache__/*.nbi files here too; an install replaces every file and so every cache)
-from .chain import SHIFT, end_of_sample, exp_decay, interpolate, oscillator_rate, step_level
+from .chain import SHIFT, cube_root_above, exp_decay, interpolate, oscillator_rate, rate_from_root, step_level
 
 #: Lanes a row holds (a layered cochlea of more padded lanes goes to the generic kernel). A constant, so that the
 #: compiler knows the distance between rows; 8 more than a power of two, so that rows do not share cache sets.
@@ -124,10 +124,11 @@ def _rate(S, KP, NP, input2, kappa2):
     rates go to row 9, their shifts ``SHIFT |u|^2`` to row 10), the first layer driven by ``|F|^2 = input2``, the
     others by ``kappa2`` times the ``|u|^2`` of the lane ``KP`` before. (error_model "numpy": no zero-division
     branch, so that the lanes vectorise; the compiler does not vectorise the maximum, which runs over row 9 after.)"""
+    root = cube_root_above(input2)  # the first layer's drive, the same for all its lanes
     for i in range(KP):
         j = np.uint64(i)
         x2 = S[j] * S[j] + S[j + R1] * S[j + R1]
-        S[j + R9] = oscillator_rate(x2, input2, S[j + R7], S[j + R2], S[j + R8])
+        S[j + R9] = rate_from_root(x2, root, S[j + R7], S[j + R2], S[j + R8])
         S[j + R10] = SHIFT * x2
     for i in range(NP - KP):
         y = np.uint64(i)
@@ -223,18 +224,28 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
     for row in range(24):
         X[row * LANES : row * LANES + KP] = 0.0
     need, lo_need = np.zeros(L), np.zeros(L + 1)
+    lane_acc = np.zeros(NP)  # the open decimation block, in lane order
+    for j in range(N):
+        lane_acc[lane[j]] = acc[j]
     half_taps = n_taps // 2
-    Fr = np.empty(weights.shape[2])
-    Fi = np.empty(weights.shape[2])
+    Fr = np.empty(weights.shape[1])
+    Fi = np.empty(weights.shape[1])
     bad = -1
     for r in range(abuf.size - n_taps + 1):
         if decim == 1:
             for j in range(N):
                 out[r, j] = complex(S[lane[j]], S[LANES + lane[j]])
-        elif r >= skip:
-            for j in range(N):
-                acc[j] += S[lane[j]] * S[lane[j]] + S[LANES + lane[j]] * S[LANES + lane[j]]
-            end_of_sample(acc, tally, power, decim)
+        elif r >= skip:  # |u|^2 summed in lane order (contiguous, so vectorised; idle lanes hold 0)
+            for i in range(NP):
+                y = np.uint64(i)
+                lane_acc[i] += S[y] * S[y] + S[y + R1] * S[y + R1]
+            tally[0] += 1
+            if tally[0] == decim:
+                for j in range(N):
+                    power[tally[1], j] = lane_acc[lane[j]]
+                lane_acc[:] = 0.0
+                tally[0] = 0
+                tally[1] += 1
         centre = abs(abuf[r + half_taps - 1])  # the input at t_r
         top = _rate(S, KP, NP, centre * centre, kappa * kappa)
         if multirate:
@@ -284,14 +295,17 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
                             _layer_step(S, X, (b + k) * KP, KP, 2.0 * h, kappa, 0, 8)
                         else:
                             _layer_step(S, X, (b + k) * KP, KP, 2.0 * h, kappa, 8, 0)
-        for j in range(N):
-            if not (np.isfinite(S[lane[j]]) and np.isfinite(S[LANES + lane[j]])):
-                bad = r
-        if bad >= 0:
+        total = 0.0  # NaN or inf in any lane makes the sum non-finite: one check, and a loop that vectorises
+        for i in range(NP):
+            y = np.uint64(i)
+            total += S[y] * 0.0 + S[y + R1] * 0.0
+        if not np.isfinite(total):
+            bad = r
             break
         used[r] = 2 * b * m + (L - b) * m
     for j in range(N):
         u[j] = complex(S[lane[j]], S[LANES + lane[j]])
+        acc[j] = lane_acc[lane[j]]
     return bad
 
 
