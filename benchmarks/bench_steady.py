@@ -89,7 +89,7 @@ def reproduce_time(args: list[str], cache: str) -> float:
         return time.perf_counter() - t
 
 
-def map_anatomy(c: Cochlea, lev: np.ndarray, ratios: np.ndarray) -> list:
+def map_anatomy(c: Cochlea, lev: np.ndarray, ratios: np.ndarray) -> list[tuple[str, float, str]]:
     """Where the 17 x 17 x 21 distortion map's time goes: its time inside the compiled Newton kernel, and the
     floor of one LU factorisation (LAPACK dgetrf, one thread) per (point, oscillator) at the K it ends with; and
     the kernel's first compilation in a fresh process with an empty numba cache."""
@@ -134,7 +134,8 @@ def map_anatomy(c: Cochlea, lev: np.ndarray, ratios: np.ndarray) -> list:
                 dgetrf(A)
             floor += np.sum(k == K) * (time.perf_counter() - t0) / reps
     with tempfile.TemporaryDirectory() as cache:
-        code = ("import time, numpy as np; t = time.perf_counter(); from hopfcochlea.solvers import hb_kernel as k;"
+        code = ("import time, numpy as np; from hopfcochlea.solvers import harmonic_balance;"
+                "t = time.perf_counter(); from hopfcochlea.solvers import hb_kernel as k;"  # numba and the kernel
                 "a = np.full((1, 9), -0.05 + 0.5j); f = np.zeros((1, 9), complex); f[0, 4] = 1e-3;"
                 "k.newton_compiled(np.zeros((1, 9), complex), f, a, 1e-14, 60, False, 3, 0.25);"
                 "print(time.perf_counter() - t)")

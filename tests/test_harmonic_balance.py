@@ -465,7 +465,8 @@ def test_compiled_newton_equals_the_numpy_newton(monkeypatch, K):
     monkeypatch.setattr(hb, "COMPILED_WORK", np.inf)
     ref = hb.newton(start, F, a)
     np.testing.assert_array_equal(got[3], ref[3])
-    if K < 128:  # (KRYLOV_K) the same iteration, step for step (at 128 the numpy path takes GMRES directions)
+    if K < 128:  # (KRYLOV_K) the same iteration, step for step within one (rounding can flip a chord step's
+        # acceptance); at 128 the numpy path takes GMRES directions
         assert np.all(np.abs(got[2] - ref[2]) <= 1)
     assert list(ref[3][-2:]) == [Status.SINGULAR_JACOBIAN, Status.NON_FINITE]
     ok = ref[3] == Status.OK
@@ -492,15 +493,41 @@ def test_the_paper_grids_compile_nothing(monkeypatch, tmp_path):
 
 
 def test_concurrent_solves_restore_the_blas_threads(monkeypatch):
-    """The kernel's one-BLAS-thread limit is process-wide: two solves in threads at once share it, and the BLAS's
-    own thread counts are back afterwards whatever order the solves end in."""
+    """The kernel's one-BLAS-thread limit: a solve runs its kernel threads with the BLAS at one thread; two solves
+    in threads at once (made to overlap) share one limit; the BLAS's own thread counts are back afterwards
+    whatever order the solves end in. (Without the limit the 17 x 17 x 21 distortion map took 14-18 s instead of
+    9.3 s: two kernel threads each running a two-thread LU.)"""
     import threading
 
     from threadpoolctl import threadpool_info
 
+    from hopfcochlea.solvers import hb_kernel
+
+    monkeypatch.setenv("HOPFCOCHLEA_THREADS", "2")  # two kernel threads, so the limit applies on any machine
     before = [x["num_threads"] for x in threadpool_info()]
     monkeypatch.setattr(hb, "COMPILED_WORK", 0.0)
+    hb._kernel()  # compiled before the threads start
+    threaded = hb_kernel.threaded
+    seen = []
+
+    def watched(work, items):
+        seen.append([x["num_threads"] for x in threadpool_info() if x["user_api"] == "blas"])
+        return threaded(work, items)
+
+    monkeypatch.setattr(hb_kernel, "threaded", watched)
     start, F, a = _strong_points(20)
+    assert np.all(hb.newton(start, F, a)[3] == Status.OK)
+    assert seen and all(n == 1 for n in seen[-1])  # one BLAS thread while the kernel threads run
+    both_inside = threading.Barrier(2, timeout=60)
+    inside = []
+
+    def overlapping(work, items):
+        both_inside.wait()
+        inside.append(hb_kernel._LIMITED[0])
+        both_inside.wait()
+        return threaded(work, items)
+
+    monkeypatch.setattr(hb_kernel, "threaded", overlapping)
     out = []
     threads = [threading.Thread(target=lambda k=k: out.append(hb.newton(start[k:], F[k:], a[k:]))) for k in (0, 4)]
     for t in threads:
@@ -508,4 +535,5 @@ def test_concurrent_solves_restore_the_blas_threads(monkeypatch):
     for t in threads:
         t.join()
     assert len(out) == 2 and all(np.all(o[3] == Status.OK) for o in out)
+    assert inside == [2, 2]  # both inside one shared limit
     assert [x["num_threads"] for x in threadpool_info()] == before

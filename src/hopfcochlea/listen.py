@@ -135,7 +135,7 @@ def sound_step_constant(rtol: float) -> float:
     (RK4's error ~ (h Lambda)^4). On 70 dB SPL noise through the 100-channel ``listen`` cochlea the worst
     oscillator's RMS error was 1.4e-5 at c_h = 0.4, 6.3e-5 at 0.6, 2.0e-4 at 0.84 and 6.2e-4 at 1.2 (rtol = 1e-2
     gives 1.26), rtol / 7 to rtol / 13; under 80 dB noise and a 95 dB click, from a stream's start, 1.8e-5,
-    1.8e-4 and 1.6e-3 at rtol = 1e-4, 1e-3 and 1e-2, rtol / 5 to rtol / 6 (tested; docs/numerics.md Sec. 4.7)."""
+    1.8e-4 and 1.6e-3 at rtol = 1e-4, 1e-3 and 1e-2, rtol / 5.4 to rtol / 6.3 (tested; docs/numerics.md Sec. 4.7)."""
     return step_size_constant(rtol) if rtol <= 1e-4 else float(0.4 * (rtol / 1e-4) ** 0.25)
 
 

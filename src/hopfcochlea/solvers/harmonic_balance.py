@@ -98,13 +98,18 @@ def products(c: np.ndarray, centre: bool = False) -> tuple[np.ndarray, np.ndarra
 
 @lru_cache(maxsize=1)
 def _kernel() -> Callable | None:
-    """``hb_kernel.newton_compiled``, imported (numba) on first use; None, with a warning, if this numba lacks the
-    LAPACK binding it uses (then every batch takes the numpy path: slower, the same states)."""
+    """``hb_kernel.newton_compiled``, imported (numba) and compiled on first use by one tiny solve; None, with a
+    warning, if this numba lacks the LAPACK binding it uses or the kernel does not compile or link (then every
+    batch takes the numpy path: slower, the same states)."""
     try:
         from .hb_kernel import newton_compiled
-    except (ImportError, AttributeError) as exc:  # numba's internal LAPACK binding moved
-        warnings.warn(f"harmonic balance: the compiled Newton kernel is unavailable ({exc}); using numpy",
-                      RuntimeWarning, stacklevel=3)
+
+        a = np.full((1, 3), -0.05 + 0.5j)
+        F = np.array([[0.0, 1e-3, 0.0]], complex)
+        newton_compiled(np.zeros((1, 3), complex), F, a, TOL, MAX_ITER, False, CHORD_BUDGET, CHORD_CONTRACTION)
+    except Exception as exc:  # noqa: BLE001 - numba's internal LAPACK binding moved, or its compile failed
+        warnings.warn(f"harmonic balance: the compiled Newton kernel is unavailable ({type(exc).__name__}: {exc}); "
+                      "using numpy", RuntimeWarning, stacklevel=3)
         return None
     return newton_compiled
 

@@ -28,6 +28,9 @@ from threadpoolctl import ThreadpoolController
 
 from ..status import NEWTON_FAILED, NON_FINITE, OK, SINGULAR_JACOBIAN
 from .coefficients import cores, threaded
+
+# (numba's cache of this module does not notice a change to these constants: after editing harmonic_balance.py,
+# delete the __pycache__/hb_kernel*.nbi files too; an install replaces every file and so every cache)
 from .harmonic_balance import _POLISH, _UNDECIDED, HALVINGS, STAGNATION
 
 _getrf = _LAPACK().numba_xxgetrf(types.float64)  # numba's LAPACK binding: an external symbol, so cacheable
@@ -219,20 +222,25 @@ def _blas() -> ThreadpoolController:
 
 
 _LIMIT = threading.Lock()
-_LIMITED: list = [0, None]  # kernel calls inside the limit, and the limiter that restores the BLAS's threads
+_LIMITED: list = [0, []]  # kernel calls inside the limit, and each BLAS's thread count to restore
 
 
 @contextmanager
 def _one_blas_thread(active: bool) -> Iterator[None]:
     """One BLAS thread while kernel threads run (``active``): two kernel threads each running a two-thread LU
     oversubscribe the cores. The BLAS's thread count is process-wide, so concurrent calls share one limit, set by
-    the first and restored by the last (in any order of their ends)."""
+    the first and restored by the last (in any order of their ends); BLAS work in the caller's other threads runs
+    on one thread meanwhile too, and a change of the count while such work runs is the BLAS's own affair."""
     if not active:
         yield
         return
     with _LIMIT:
-        if _LIMITED[0] == 0:
-            _LIMITED[1] = _blas().limit(limits=1, user_api="blas")
+        if _LIMITED[0] == 0:  # the libraries' own counts, read now (a reused controller's limit() would compare
+            # against the counts it cached when it was made, and skip a library it believes is at 1 already)
+            libs = [lib for lib in _blas().lib_controllers if lib.user_api == "blas"]
+            _LIMITED[1] = [(lib, lib.get_num_threads()) for lib in libs]
+            for lib in libs:
+                lib.set_num_threads(1)
         _LIMITED[0] += 1
     try:
         yield
@@ -240,5 +248,6 @@ def _one_blas_thread(active: bool) -> Iterator[None]:
         with _LIMIT:
             _LIMITED[0] -= 1
             if _LIMITED[0] == 0:
-                _LIMITED[1].restore_original_limits()
-                _LIMITED[1] = None
+                for lib, n in _LIMITED[1]:
+                    lib.set_num_threads(n)
+                _LIMITED[1] = []

@@ -143,6 +143,17 @@ def _rate(S, KP, NP, input2, kappa2):
     return rate
 
 
+@njit(cache=True, nogil=True, fastmath={"reassoc"})
+def _finite_lanes(S, NP):
+    """Whether every lane's state is finite: NaN or inf in any lane makes ``sum (x * 0)`` non-finite. Its own
+    function, so that the sum may be reassociated (vectorised) without letting the caller assume finite values."""
+    total = 0.0
+    for i in range(NP):
+        y = np.uint64(i)
+        total += S[y] * 0.0 + S[y + R1] * 0.0
+    return np.isfinite(total)
+
+
 #: The plan's cost model, in lane-steps (one oscillator's RK4 step, 3.2-3.5 ns vectorised): a layer's step costs its
 #: lanes plus ``LAYER_COST``, every step of a sample ``STEP_COST`` besides (interpolating the input at its half
 #: steps, the first layer's drive, the calls). Measured: with layer-steps alone the paper chain ran 10 % slower.
@@ -295,11 +306,7 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
                             _layer_step(S, X, (b + k) * KP, KP, 2.0 * h, kappa, 0, 8)
                         else:
                             _layer_step(S, X, (b + k) * KP, KP, 2.0 * h, kappa, 8, 0)
-        total = 0.0  # NaN or inf in any lane makes the sum non-finite: one check, and a loop that vectorises
-        for i in range(NP):
-            y = np.uint64(i)
-            total += S[y] * 0.0 + S[y + R1] * 0.0
-        if not np.isfinite(total):
+        if not _finite_lanes(S, NP):
             bad = r
             break
         used[r] = 2 * b * m + (L - b) * m
