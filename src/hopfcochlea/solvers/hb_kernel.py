@@ -4,7 +4,8 @@ The same iteration as ``harmonic_balance.newton`` (exact residual by direct conv
 ``J1[n,m] = a_n delta_nm + 2 P_{n-m}``, ``J2[n,m] = S_{n+m}`` as the real system of size 2(2K+1), LU factors
 kept for chord steps from ``CHORD_K`` on while a chord step takes the residual down fourfold, backtracking,
 one polishing step, the same statuses and step budgets), but each point runs its whole iteration in compiled
-code: no per-point Python work, which at K = 16-112 cost more than the factorisations themselves. The LU is
+code: no per-point Python work (on the distortion map the solves at K = 16-112 took 6.9 s on the numpy path and
+3.2 s here, on two threads; docs/numerics.md Sec. 3.2). The LU is
 LAPACK's ``dgetrf`` through numba's own binding (an external symbol, so the kernel is cached like the
 time-domain ones); the triangular solves are written out (column-major, so their inner loops are contiguous).
 The rows are split over the cores, with one BLAS thread per kernel thread (``threadpoolctl``): two kernel threads
