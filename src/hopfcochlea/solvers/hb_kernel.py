@@ -231,13 +231,14 @@ def _one_blas_thread(active: bool) -> Iterator[None]:
     """One BLAS thread while kernel threads run (``active``): two kernel threads each running a two-thread LU
     oversubscribe the cores. The BLAS's thread count is process-wide, so concurrent calls share one limit, set by
     the first and restored by the last (in any order of their ends); BLAS work in the caller's other threads runs
-    on one thread meanwhile too, and a change of the count while such work runs is the BLAS's own affair."""
+    on one thread meanwhile too, and a change of the count while such work runs is the BLAS's own affair.
+    Observed: set from a thread other than the main one after the kernel had run once, OpenBLAS kept its count of
+    2 (from the main thread it takes effect; tested). Such solves are then right but oversubscribed."""
     if not active:
         yield
         return
     with _LIMIT:
-        if _LIMITED[0] == 0:  # the libraries' own counts, read now (a reused controller's limit() would compare
-            # against the counts it cached when it was made, and skip a library it believes is at 1 already)
+        if _LIMITED[0] == 0:  # each library's own count, read now, restored by the last to leave
             libs = [lib for lib in _blas().lib_controllers if lib.user_api == "blas"]
             _LIMITED[1] = [(lib, lib.get_num_threads()) for lib in libs]
             for lib in libs:
