@@ -339,3 +339,19 @@ def test_a_looser_rtol_takes_longer_steps_and_stays_within_it():
         assert err[rtol] <= rtol
     assert err[1e-4] < err[1e-3] < err[1e-2]
     assert steps[1e-3] < 0.75 * steps[1e-4] and steps[1e-2] < 0.45 * steps[1e-4]
+
+
+def test_step_level_is_the_fewest_steps_that_meet_the_rule():
+    """``step_level`` against its definition by a search from one step: the first level with h rate <= c_h, else
+    the last, for rates across and beyond the table (and at its boundaries)."""
+    from hopfcochlea.listen import step_counts
+    from hopfcochlea.solvers.chain import step_level
+
+    fs, c_h = 44100.0, 0.4
+    rng = np.random.default_rng(7)
+    for m_max in (1, 5, 16, 17, 40, 300):
+        counts = step_counts(m_max)
+        rates = np.r_[0.0, rng.uniform(0, 1.3 * counts[-1] * fs * c_h, 3000), fs * c_h * counts, 1e12]
+        for rate in rates:
+            ok = [k for k in range(counts.size) if not rate / (fs * counts[k]) > c_h]
+            assert step_level(rate, fs, c_h, counts) == (ok[0] if ok else counts.size - 1)
