@@ -193,7 +193,7 @@ def test_batched_equals_pointwise():
 
 def test_kernel_status_codes():
     F = np.array([[0, 1e-2, 1e-2]], complex)
-    c, K, rn, it, status, tail = hb.solve_oscillator(F, 1e4, -0.05, np.array([1e4]), np.array([2e3]), 4, 256)
+    c, K, rn, it, status, tail, _ = hb.solve_oscillator(F, 1e4, -0.05, np.array([1e4]), np.array([2e3]), 4, 256)
     assert status[0] == Status.OK and tail[0] < 1e-15 and rn[0] < 1e-14 * 1e-2 * 10
 
 

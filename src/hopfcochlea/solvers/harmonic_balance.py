@@ -230,18 +230,21 @@ def harmonic_size(k: np.ndarray, K_min: int, K_max: int) -> np.ndarray:
 
 
 def solve_oscillator(F: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.ndarray, K_min: int, K_max: int,
-                     tol: float = TOL, tol_k: float = TOL_K, max_iter: int = MAX_ITER) -> tuple[np.ndarray, ...]:
+                     tol: float = TOL, tol_k: float = TOL_K, max_iter: int = MAX_ITER,
+                     need: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
     """All points of one oscillator with adaptive K: each point is first solved at the size
     (:func:`harmonic_size`) that holds its own input's significant harmonics; while its out-of-band estimate
     exceeds ``tol_k``, it is solved again at the size that holds the estimate's own extent above ``tol_k``
     (at least one harmonic more, by ``EXTENT_MARGIN``), started from the estimate. The points at one size are
     solved together, the smallest size first.
 
-    ``F`` (B, 2k+1) input spectra. Returns (c (B, 2K+1) with K the largest reached, K used, residual, iterations,
-    status, tail = out-of-band estimate relative to the largest coefficient), per point.
+    ``F`` (B, 2k+1) input spectra; ``need``: their extents above 1e-16 of each row's largest (``significant_k``),
+    if known. Returns (c (B, 2K+1) with K the largest reached, K used, residual, iterations, status, tail =
+    out-of-band estimate relative to the largest coefficient, extent of c above 1e-16 of its largest), per point.
     """
     B = F.shape[0]
-    need = significant_k(F, 1e-16)
+    need = significant_k(F, 1e-16) if need is None else need
+    reach = np.zeros(B, dtype=np.int64)  # each solved point's own extent (the next oscillator's need)
     k_used = np.zeros(B, dtype=np.int64)
     resid, tail = np.full(B, np.inf), np.full(B, np.inf)
     iters = np.zeros(B, dtype=np.int64)
@@ -275,6 +278,7 @@ def solve_oscillator(F: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.n
         done = (st != OK) | (tl <= tol_k) | (K >= K_max)
         status[pending[done]] = np.where(st[done] != OK, st[done], np.where(tl[done] <= tol_k, OK, HARMONIC_LIMIT))
         parts.append((pending[done], c[done]))
+        reach[pending[done]] = significant_k(c[done], 1e-16)  # on the solved width, not the widest point's
         if done.all():
             continue
         # the next size holds the estimate's extent above tol_k; an infinite estimate (a_n = 0: mu = 0 on
@@ -291,7 +295,7 @@ def solve_oscillator(F: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.n
     coef = np.full((B, 2 * Kmax + 1), np.nan + 0j)
     for idx, c in parts:
         coef[idx] = pad(c, Kmax)
-    return coef, k_used, resid, iters, status, tail
+    return coef, k_used, resid, iters, status, tail, reach
 
 
 def hill_max_real(c: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.ndarray) -> np.ndarray:
@@ -345,17 +349,20 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D: np.nd
                                                                ("status", np.int64), ("tail", float), ("floq", float))}
     cols["floq"][:] = np.nan
     coefs: list[np.ndarray | None] = []
+    extents: list[np.ndarray] = []
     last_use = {int(src): j for j, src in enumerate(feeds) if src >= 0}
     picked = None if components is None else np.zeros((B, N, len(components)), dtype=complex)
     K_reached = 0
     for j in range(N):
         src = feeds[j]
         if src < 0:
-            F, upstream_ok = external, np.ones(B, bool)
-        else:
-            F, upstream_ok = kappa * coefs[src], solved_ok[src]
+            F, upstream_ok, need = external, np.ones(B, bool), None
+        else:  # (the input's extent is its source's: scale-free, and known per K solved)
+            F, upstream_ok, need = kappa * coefs[src], solved_ok[src], extents[src] if kappa != 0 else None
             F[~np.isfinite(F).all(axis=1)] = np.nan  # a row with any non-finite coefficient is no input
-        c, k, rn, it, st, tl = solve_oscillator(F, cf[j], mu[j], wp, D, K_min, K_max, tol, tol_k, max_iter)
+        c, k, rn, it, st, tl, ext = solve_oscillator(F, cf[j], mu[j], wp, D, K_min, K_max, tol, tol_k, max_iter,
+                                                     need)
+        extents.append(ext)
         coefs.append(c)
         K_reached = max(K_reached, (c.shape[-1] - 1) // 2)
         if picked is not None:
