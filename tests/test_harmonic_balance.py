@@ -461,7 +461,7 @@ def test_compiled_newton_equals_the_numpy_newton(monkeypatch, K):
     a = np.vstack([a, hb.detuning(K, 1e3, 0.0, np.array([1e3, 1e3]), np.array([500.0, 500.0]))])
     start = np.vstack([start, extra])
     monkeypatch.setattr(hb, "COMPILED_WORK", 0.0)
-    got = hb.newton(start, F, a)
+    got = hb.newton(start, F, a, cubic=True)  # with the kernel's own |u|^2 u spectrum of its final states
     monkeypatch.setattr(hb, "COMPILED_WORK", np.inf)
     ref = hb.newton(start, F, a)
     np.testing.assert_array_equal(got[3], ref[3])
@@ -473,6 +473,8 @@ def test_compiled_newton_equals_the_numpy_newton(monkeypatch, K):
     assert ok.sum() == F.shape[0] - 2
     assert np.max(np.abs(got[0][ok] - ref[0][ok])) < 1e-12 * np.max(np.abs(ref[0][ok]))
     assert np.all(got[1][ok] <= hb.TOL * np.abs(F[ok]).max(axis=1))
+    cubic = hb.products(got[0][ok])[2]  # numpy.convolve sums of the same states
+    assert np.max(np.abs(got[4][ok] - cubic)) < 1e-13 * np.max(np.abs(cubic))
 
 
 def test_the_paper_grids_compile_nothing(monkeypatch, tmp_path):

@@ -120,7 +120,7 @@ def _residual(c, a, F):
 
 
 def newton(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float = TOL,
-           max_iter: int = MAX_ITER) -> tuple[np.ndarray, ...]:
+           max_iter: int = MAX_ITER, cubic: bool = False) -> tuple[np.ndarray, ...]:
     """Newton on (HB) for stacked points at one K (rows of ``c``, ``F``, ``a``: (B, 2K+1)).
 
     The directions come from ``hb_directions`` (stacked LU; from ``CHORD_K`` on per-point factors kept while
@@ -131,11 +131,13 @@ def newton(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float = TOL,
     the residual.
 
     Returns (c, residual max|R|, iterations, status); the status is OK, NEWTON_FAILED, SINGULAR_JACOBIAN or
-    NON_FINITE per point. Iterations count chord steps too.
+    NON_FINITE per point. Iterations count chord steps too. With ``cubic``, also the spectrum of |u|^2 u of the
+    final iterates on -3K..3K (which the out-of-band estimate needs; the compiled kernel has it at hand).
     """
     B, n2 = c.shape
     if (n2 - 1) // 2 <= COMPILED_K and B * (2 * n2) ** 3 >= COMPILED_WORK and (kernel := _kernel()) is not None:
-        return kernel(c, F, a, tol, max_iter, (n2 - 1) // 2 >= CHORD_K, CHORD_BUDGET, CHORD_CONTRACTION)
+        out = kernel(c, F, a, tol, max_iter, (n2 - 1) // 2 >= CHORD_K, CHORD_BUDGET, CHORD_CONTRACTION)
+        return out if cubic else out[:4]
     c = c.copy()
     R, P, S = _residual(c, a, F)
     rn = np.max(np.abs(R), axis=1)
@@ -201,16 +203,17 @@ def newton(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float = TOL,
     status[status == _POLISH] = OK
     left = status == _UNDECIDED
     status[left] = np.where(rn[left] <= tol * scale[left], OK, NEWTON_FAILED)
-    return c, rn, iters, status
+    return (c, rn, iters, status, products(c)[2]) if cubic else (c, rn, iters, status)
 
 
-def out_of_band(c: np.ndarray, F: np.ndarray, a_wide: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def out_of_band(c: np.ndarray, F: np.ndarray, a_wide: np.ndarray,
+                cubic: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Estimated coefficients beyond the truncation, ``(F_n - (|u|^2 u)_n) / a_n`` for K < |n| <= Kq
     (``a_wide`` on -Kq..Kq, Kq >= 3K, ``F`` on -Kq..Kq). Returns (estimate on -Kq..Kq, largest modulus outside
     |n| <= K)."""
     K = (c.shape[-1] - 1) // 2
     Kq = (a_wide.shape[-1] - 1) // 2
-    Q = pad(products(c)[2], Kq)
+    Q = pad(products(c)[2] if cubic is None else cubic, Kq)  # ``cubic``: that spectrum, if at hand
     with np.errstate(divide="ignore", invalid="ignore"):  # a_n = 0 only at mu = 0 on resonance: inf = needs K
         est = (F - Q) / a_wide
     est[:, Kq - K : Kq + K + 1] = c
@@ -267,10 +270,10 @@ def solve_oscillator(F: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.n
         pending = np.concatenate(pending)
         if pending.size == 0:
             continue
-        c, rn, it, st = newton(np.concatenate(starts), take(F, pending, K),
-                               detuning(K, w, mu, wp[pending], D[pending]), tol, max_iter)
+        c, rn, it, st, cub = newton(np.concatenate(starts), take(F, pending, K),
+                                    detuning(K, w, mu, wp[pending], D[pending]), tol, max_iter, cubic=True)
         Kq = max(3 * K, (F.shape[-1] - 1) // 2)
-        est, worst = out_of_band(c, take(F, pending, Kq), detuning(Kq, w, mu, wp[pending], D[pending]))
+        est, worst = out_of_band(c, take(F, pending, Kq), detuning(Kq, w, mu, wp[pending], D[pending]), cub)
         scale = np.maximum(np.max(np.abs(c), axis=1), 1e-300)
         tl = worst / scale
         iters[pending] += it

@@ -120,7 +120,7 @@ def _direction(LU, piv, R, x, dc):
 
 
 @njit(cache=True, nogil=True)
-def _newton_rows(c, F, a, tol, max_iter, chord, budget, contraction, rn_out, it_out, st_out):
+def _newton_rows(c, F, a, tol, max_iter, chord, budget, contraction, rn_out, it_out, st_out, q_out):
     B, n2 = c.shape
     N = 2 * n2
     P = np.empty(2 * n2 - 1, np.complex128)
@@ -192,28 +192,42 @@ def _newton_rows(c, F, a, tol, max_iter, chord, budget, contraction, rn_out, it_
         elif status == _UNDECIDED:
             status = OK if rn <= tol * scale else NEWTON_FAILED
         rn_out[b], it_out[b], st_out[b] = rn, iters, status
+        _full_cubic(cb, P, S, Q, q_out[b])  # for the out-of-band estimate, of the final iterate
+
+
+@njit(cache=True, nogil=True)
+def _full_cubic(c, P, S, Q, out):
+    """The whole spectrum of |u|^2 u (-3K..3K) of one point: the convolution of its P with c."""
+    _products(c, P, S, Q)
+    n2 = c.size
+    for t in range(3 * n2 - 2):
+        acc = 0j
+        for m in range(max(0, t - 2 * n2 + 2), min(n2, t + 1)):
+            acc += P[t - m] * c[m]
+        out[t] = acc
 
 
 def newton_compiled(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float, max_iter: int, chord: bool,
                     budget: int, contraction: float) -> tuple[np.ndarray, ...]:
     """``harmonic_balance.newton`` for stacked points (rows of ``c``, ``F``, ``a``), each point's iteration in
     the compiled kernel, the rows split over the cores (the kernel releases the GIL; docs/numerics.md Sec. 3.2).
-    Returns (c, residual max|R|, iterations, status)."""
+    Returns (c, residual max|R|, iterations, status, the spectrum of |u|^2 u on -3K..3K)."""
     c = np.ascontiguousarray(c, dtype=complex).copy()
     F = np.ascontiguousarray(F, dtype=complex)
     a = np.ascontiguousarray(a, dtype=complex)
     B = c.shape[0]
     rn, it, st = np.empty(B), np.zeros(B, dtype=np.int64), np.empty(B, dtype=np.int64)
+    q = np.empty((B, 3 * c.shape[1] - 2), complex)
     parts = np.array_split(np.arange(B), min(B, 4 * cores())) if B else []
 
     def work(rows: np.ndarray) -> None:
         sl = slice(int(rows[0]), int(rows[-1]) + 1)
-        _newton_rows(c[sl], F[sl], a[sl], tol, max_iter, chord, budget, contraction, rn[sl], it[sl], st[sl])
+        _newton_rows(c[sl], F[sl], a[sl], tol, max_iter, chord, budget, contraction, rn[sl], it[sl], st[sl], q[sl])
 
     parts = [p for p in parts if p.size]
     with _one_blas_thread(min(len(parts), cores()) > 1):
         threaded(work, parts)
-    return c, rn, it, st
+    return c, rn, it, st, q
 
 
 @lru_cache(maxsize=1)
