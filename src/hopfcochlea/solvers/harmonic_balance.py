@@ -58,7 +58,7 @@ EXTENT_MARGIN = 1.15
 #: A batch at K <= COMPILED_K goes to the compiled kernel (``hb_kernel``) when its points times the cube of the
 #: Newton matrix's size reach COMPILED_WORK: 1700 points at K = 4, one at K = 64. The paper's grids stay below it
 #: (3.6e6 at most in ``hopfcochlea reproduce``: K <= 12; tested), so their first run compiles nothing; the kernel
-#: compiles once per machine (3.6 s here, ``bench_steady.py``). Up to K = 256 its LU beat the numpy path's GMRES
+#: compiles once per machine (3.6-3.9 s here, ``bench_steady.py``). Up to K = 256 its LU beat the numpy path's GMRES
 #: directions on the distortion map (2.0 s against 2.6 s at K = 128-256, one run each); above, GMRES is kept.
 COMPILED_WORK, COMPILED_K = 1e7, 256
 #: ``products`` goes point by point when there are at most this many points per coefficient.

@@ -11,7 +11,7 @@ time-domain ones); the triangular solves are written out (column-major, so their
 The rows are split over the cores, with one BLAS thread per kernel thread (``threadpoolctl``): two kernel threads
 each running a two-thread LU made the 17 x 17 x 21 distortion map 1.3x slower (16.3 s against 12.4 s, one run each).
 
-The kernel compiles (numba, cached) on first use, 3.6 s; ``harmonic_balance.newton`` therefore uses it only for
+The kernel compiles (numba, cached) on first use, 3.6-3.9 s; ``harmonic_balance.newton`` therefore uses it only for
 batches whose LU work reaches ``COMPILED_WORK``, and the paper's own grids stay on the numpy path.
 """
 
