@@ -163,14 +163,15 @@ def plan_sample(rate, fs, c_h, counts, window, weights, Fr, Fi):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def end_of_sample(acc, tally, power, decim):
-    """After a sample's ``|z_j|^2`` went into ``acc``: count it, and every ``decim`` samples move the block's
-    sums to ``power[tally[1]]`` (``tally``: samples in the open block, blocks written)."""
+def end_of_sample(acc, slot, tally, power, decim):
+    """After a sample's ``|z_j|^2`` went into ``acc`` (oscillator j's at ``acc[slot[j]]``): count it, and every
+    ``decim`` samples move the block's sums to ``power[tally[1]]`` and clear them (``tally``: samples in the open
+    block, blocks written)."""
     tally[0] += 1
     if tally[0] == decim:
-        for j in range(acc.size):
-            power[tally[1], j] = acc[j]
-            acc[j] = 0.0
+        for j in range(slot.size):
+            power[tally[1], j] = acc[slot[j]]
+        acc[:] = 0.0
         tally[0] = 0
         tally[1] += 1
 
@@ -202,13 +203,14 @@ def integrate_sampled(u, cf, mu, kappa, feeds, abuf, n_taps, counts, weights, E_
     shift = np.empty(N)
     E = np.empty(N, dtype=np.complex128)
     E2 = np.empty(N, dtype=np.complex128)
+    slot = np.arange(N)  # acc in oscillator order
     for r in range(abuf.size - n_taps + 1):
         if decim == 1:
             out[r, :] = u
         elif r >= skip:
             for j in range(N):
                 acc[j] += u[j].real * u[j].real + u[j].imag * u[j].imag
-            end_of_sample(acc, tally, power, decim)
+            end_of_sample(acc, slot, tally, power, decim)
         centre = abs(abuf[r + Q - 1])  # the input at t_r
         rate = 0.0
         for j in range(N):

@@ -19,7 +19,16 @@ from numba import literally, njit
 
 # (numba's cache of this module does not notice a change to these: after editing chain.py, delete the
 # __pycache__/*.nbi files here too; an install replaces every file and so every cache)
-from .chain import SHIFT, cube_root_above, exp_decay, interpolate, oscillator_rate, rate_from_root, step_level
+from .chain import (
+    SHIFT,
+    cube_root_above,
+    end_of_sample,
+    exp_decay,
+    interpolate,
+    oscillator_rate,
+    rate_from_root,
+    step_level,
+)
 
 #: Lanes a row holds (a layered cochlea of more padded lanes goes to the generic kernel). A constant, so that the
 #: compiler knows the distance between rows; 8 more than a power of two, so that rows do not share cache sets.
@@ -250,13 +259,7 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
             for i in range(NP):
                 y = np.uint64(i)
                 lane_acc[i] += S[y] * S[y] + S[y + R1] * S[y + R1]
-            tally[0] += 1
-            if tally[0] == decim:
-                for j in range(N):
-                    power[tally[1], j] = lane_acc[lane[j]]
-                lane_acc[:] = 0.0
-                tally[0] = 0
-                tally[1] += 1
+            end_of_sample(lane_acc, lane, tally, power, decim)
         centre = abs(abuf[r + half_taps - 1])  # the input at t_r
         top = _rate(S, KP, NP, centre * centre, kappa * kappa)
         if multirate:
