@@ -129,10 +129,10 @@ def _factors(S, er, ei, lo, hi, hh):
 
 @njit(cache=True, nogil=True, fastmath={"contract"}, error_model="numpy")
 def _rate(S, KP, NP, input2, kappa2):
-    """The sample's rate, ``max_j oscillator_rate`` over the lanes of ``S`` (rows 7, 8: mu, detune; the lanes'
-    rates go to row 9, their shifts ``SHIFT |u|^2`` to row 10), the first layer driven by ``|F|^2 = input2``, the
-    others by ``kappa2`` times the ``|u|^2`` of the lane ``KP`` before. (error_model "numpy": no zero-division
-    branch, so that the lanes vectorise; the compiler does not vectorise the maximum, which runs over row 9 after.)"""
+    """Each lane's ``oscillator_rate`` into row 9 of ``S`` (rows 7, 8: mu, detune) and its shift ``SHIFT |u|^2``
+    into row 10, the first layer driven by ``|F|^2 = input2``, the others by ``kappa2`` times the ``|u|^2`` of the
+    lane ``KP`` before. (error_model "numpy": no zero-division branch, so that the lanes vectorise; the maxima
+    over the layers are taken after, by the caller.)"""
     root = cube_root_above(input2)  # the first layer's drive, the same for all its lanes
     for i in range(KP):
         j = np.uint64(i)
@@ -146,10 +146,6 @@ def _rate(S, KP, NP, input2, kappa2):
         S[j + R9] = oscillator_rate(x2, kappa2 * (S[y] * S[y] + S[y + R1] * S[y + R1]), S[j + R7], S[j + R2],
                                     S[j + R8])
         S[j + R10] = SHIFT * x2
-    rate = 0.0
-    for i in range(NP):
-        rate = max(rate, S[np.uint64(i) + R9])
-    return rate
 
 
 @njit(cache=True, nogil=True, fastmath={"reassoc"})
@@ -261,12 +257,14 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
                 lane_acc[i] += S[y] * S[y] + S[y + R1] * S[y + R1]
             end_of_sample(lane_acc, lane, tally, power, decim)
         centre = abs(abuf[r + half_taps - 1])  # the input at t_r
-        top = _rate(S, KP, NP, centre * centre, kappa * kappa)
+        _rate(S, KP, NP, centre * centre, kappa * kappa)
+        top = 0.0
+        for layer in range(L):  # each layer's rate; the sample's is the largest
+            need[layer] = 0.0
+            for c in range(layer * KP, (layer + 1) * KP):
+                need[layer] = max(need[layer], S[9 * LANES + c])
+            top = max(top, need[layer])
         if multirate:
-            for layer in range(L):
-                need[layer] = 0.0
-                for c in range(layer * KP, (layer + 1) * KP):
-                    need[layer] = max(need[layer], S[9 * LANES + c])
             level, b = _plan(need, KP, fs, c_h, counts, half, lo_need)
         else:
             level, b = step_level(top, fs, c_h, counts), L
