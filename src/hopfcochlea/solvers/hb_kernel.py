@@ -212,7 +212,7 @@ def newton_compiled(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float, max
     """``harmonic_balance.newton`` for stacked points (rows of ``c``, ``F``, ``a``), each point's iteration in
     the compiled kernel, the rows split over the cores (the kernel releases the GIL; docs/numerics.md Sec. 3.2).
     Returns (c, residual max|R|, iterations, status, the spectrum of |u|^2 u on -3K..3K)."""
-    c = np.ascontiguousarray(c, dtype=complex).copy()
+    c = np.array(c, dtype=complex, order="C")  # the kernel's own copy, iterated in place
     F = np.ascontiguousarray(F, dtype=complex)
     a = np.ascontiguousarray(a, dtype=complex)
     B = c.shape[0]
