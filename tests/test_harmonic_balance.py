@@ -330,16 +330,22 @@ def test_chord_and_gmres_steps_reach_the_dense_newton_solution(monkeypatch):
     monkeypatch.setattr(hb, "CHORD_K", 10**6)
     dense = solve_points(*args, stability="none")
     monkeypatch.setattr(hb, "CHORD_K", CHORD_K)
-    monkeypatch.setattr(hb, "COMPILED_WORK", 0.0)  # every solve in the compiled kernel (its own chord steps)
+    monkeypatch.setattr(hb, "COMPILED_WORK", 0.0)  # every point's whole solve compiled (its own sizes and chord)
     compiled = solve_points(*args, stability="none")
     assert np.all(fast["status"] == Status.OK) and np.all(dense["status"] == Status.OK)
     assert np.all(compiled["status"] == Status.OK)
     np.testing.assert_array_equal(fast["n_harmonics"], dense["n_harmonics"])
-    np.testing.assert_array_equal(compiled["n_harmonics"], dense["n_harmonics"])
+    # the compiled solve takes exact sizes, the numpy path quarter octaves: less LU work (its own path of sizes
+    # may end a few harmonics above the numpy path's at a point)
+    def work(ds):
+        return np.sum((4.0 * ds["n_harmonics"] + 2.0) ** 3)
+
+    assert work(compiled) < 0.9 * work(dense)
     scale = np.abs(dense["spectrum"]).max(axis=-1, keepdims=True)
     assert np.max(np.abs(fast["spectrum"] - dense["spectrum"]) / scale) < 1e-12  # measured 8e-15
     assert np.max(np.abs(unkept["spectrum"] - dense["spectrum"]) / scale) < 1e-12
-    assert np.max(np.abs(compiled["spectrum"] - dense["spectrum"]) / scale) < 1e-12
+    width = (dense["spectrum"].shape[-1] - 1) // 2
+    assert np.max(np.abs(hb.pad(compiled["spectrum"], width) - dense["spectrum"]) / scale) < 1e-12
     K = fast["K"]
     for p in range(2):
         F = np.zeros(2 * K + 1, complex)

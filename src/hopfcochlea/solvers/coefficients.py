@@ -70,9 +70,11 @@ def from_grid(x: np.ndarray, K: int) -> np.ndarray:
 #: about their damping). 0.1 keeps the primaries; 1e-3 also took ~15 intermodulation products of a loud point, at a
 #: cubic root each per sweep, for 0.2 % fewer Newton steps on the 17 x 17 x 21 distortion map.
 BIG = 0.1
+#: Gauss-Seidel sweeps of a start at most (8 changed no grid's Newton steps by 0.01 %).
+MEAN_FIELD_SWEEPS = 4
 
 
-def mean_field_guess(F: np.ndarray, a: np.ndarray, sweeps: int = 4) -> tuple[np.ndarray, np.ndarray]:
+def mean_field_guess(F: np.ndarray, a: np.ndarray, sweeps: int = MEAN_FIELD_SWEEPS) -> tuple[np.ndarray, np.ndarray]:
     """Start for Newton, vectorised over points: each significant input component (above ``BIG`` of the
     largest) driven alone, damped by the others (Gauss-Seidel on ``c_n [(-mu + 2 X_{!n} + |c_n|^2) + i d_n] =
     F_n``, the two-mode ansatz of paper Eqs. 6-7); the rest linear about that damping. ``F``, ``a`` (B, 2K+1).

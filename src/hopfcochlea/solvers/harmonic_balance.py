@@ -39,7 +39,8 @@ from functools import lru_cache
 import numpy as np
 
 from ..status import HARMONIC_LIMIT, INPUT_NOT_CONVERGED, NEWTON_FAILED, NON_FINITE, OK, SINGULAR_JACOBIAN
-from .coefficients import detuning, floquet_bound, mean_field_guess, pad, significant_k, take
+from .coefficients import BIG, MEAN_FIELD_SWEEPS, detuning, floquet_bound, mean_field_guess, pad, significant_k, take
+from .cubic import MAX_ITER as CUBIC_ITER
 from .hb_directions import CHORD_CONTRACTION, CHORD_K, Directions, stacked
 
 #: Newton stops when max |R_n| <= TOL * max |F_n|; K is large enough when the out-of-band estimate is below
@@ -55,16 +56,31 @@ BLOCK_BYTES = 64 * 2**20
 #: The next K holds the out-of-band estimate's extent above TOL_K times this (the estimate, one Jacobi step
 #: from the truncated spectrum, falls off a little faster than the spectrum it estimates).
 EXTENT_MARGIN = 1.15
+#: The same margin in the compiled solve, which solves each point at exactly that size (no quarter-octave
+#: rounding, which adds its own margin): on the distortion map 1.04-1.08 took 5.9-6.3 core-seconds, 1.15 6.2-6.3,
+#: 1.25 6.4-6.9, 1.0 6.6-7.0 (too many sizes solved twice), three runs each.
+COMPILED_MARGIN = 1.08
 #: A batch at K <= COMPILED_K goes to the compiled kernel (``hb_kernel``) when its points times the cube of the
 #: Newton matrix's size reach COMPILED_WORK: 1700 points at K = 4, one at K = 64. The paper's grids stay below it
 #: (3.6e6 at most in ``hopfcochlea reproduce``: K <= 12; tested), so their first run compiles nothing; the kernel
 #: compiles once per machine (3.6-3.9 s here, ``bench_steady.py``). Up to K = 256 its LU beat the numpy path's GMRES
 #: directions on the distortion map (2.0 s against 2.6 s at K = 128-256, one run each); above, GMRES is kept.
 COMPILED_WORK, COMPILED_K = 1e7, 256
+#: A point is first solved at no more than FIRST_K harmonics, whatever its input holds: a close start, at little
+#: cost, for the sizes above (on the distortion map a loud point's first solve at K = 224-256 took 15-19 Newton
+#: and chord steps from the mean-field start; starting at 32 the map took 7.0 s instead of 8.8 s, one run each).
+FIRST_K = 32
+#: The compiled kernels factorise in float32 (LAPACK sgetrf: 1.7 ms against 3.3 ms at K = 128, 9.7 against 18.8
+#: at K = 256, one thread) where the Newton matrix's condition estimate times float32's rounding stays below 1e-3
+#: (``hb_kernel._single_will_do``). The residual, the iterates and the directions' arithmetic stay float64, so the
+#: factors' precision changes the number of steps, never the solution; a step float32 factors cannot make
+#: decrease the residual is taken again with float64 ones.
+SINGLE_COND = 1e-3 / 6e-8
 #: ``products`` goes point by point when there are at most this many points per coefficient.
 ROW_FACTOR = 8
-#: Transient per-point states of a Newton iteration (never returned).
-_UNDECIDED, _POLISH = -1, -2
+#: Transient per-point states of a Newton iteration, and of a point the compiled solve hands back (never
+#: returned).
+_UNDECIDED, _POLISH, HANDED_BACK = -1, -2, -3
 
 
 def products(c: np.ndarray, centre: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -96,22 +112,30 @@ def products(c: np.ndarray, centre: bool = False) -> tuple[np.ndarray, np.ndarra
     return P, S, (Q[:, n2 - 1 : 2 * n2 - 1] if centre else Q)
 
 
-@lru_cache(maxsize=1)
-def _kernel() -> Callable | None:
-    """``hb_kernel.newton_compiled``, imported (numba) and compiled on first use by one tiny solve; None, with a
-    warning, if this numba lacks the LAPACK binding it uses or the kernel does not compile or link (then every
-    batch takes the numpy path: slower, the same states)."""
+@lru_cache(maxsize=2)
+def _kernel(whole: bool = False) -> Callable | None:
+    """``hb_kernel.newton_compiled`` (``whole``: ``hb_point.solve_oscillator_compiled``, the whole adaptive
+    solve), imported (numba) and compiled on first use by one tiny solve; None, with a warning, if this numba
+    lacks the LAPACK binding it uses or the kernel does not compile or link (then every batch takes the numpy
+    path: slower, the same states)."""
     try:
-        from .hb_kernel import newton_compiled
-
         a = np.full((1, 3), -0.05 + 0.5j)
         F = np.array([[0.0, 1e-3, 0.0]], complex)
-        newton_compiled(np.zeros((1, 3), complex), F, a, TOL, MAX_ITER, False, CHORD_BUDGET, CHORD_CONTRACTION)
+        if whole:
+            from .hb_point import solve_oscillator_compiled as kernel
+
+            kernel(F, 1.0, np.ones(1, np.int64), 1.0, -0.05, np.ones(1), np.full(1, 0.1), 4, 8, 8,
+                   (TOL, TOL_K, MAX_ITER, 0, CHORD_BUDGET, CHORD_CONTRACTION, SINGLE_COND, FIRST_K,
+                    COMPILED_MARGIN, BIG, MEAN_FIELD_SWEEPS, CUBIC_ITER))
+        else:
+            from .hb_kernel import newton_compiled as kernel
+
+            kernel(np.zeros((1, 3), complex), F, a, TOL, MAX_ITER, False, CHORD_BUDGET, CHORD_CONTRACTION)
     except Exception as exc:  # noqa: BLE001 - numba's internal LAPACK binding moved, or its compile failed
         warnings.warn(f"harmonic balance: the compiled Newton kernel is unavailable ({type(exc).__name__}: {exc}); "
                       "using numpy", RuntimeWarning, stacklevel=3)
         return None
-    return newton_compiled
+    return kernel
 
 
 def _residual(c, a, F):
@@ -234,29 +258,50 @@ def harmonic_size(k: np.ndarray, K_min: int, K_max: int) -> np.ndarray:
 
 def solve_oscillator(F: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.ndarray, K_min: int, K_max: int,
                      tol: float = TOL, tol_k: float = TOL_K, max_iter: int = MAX_ITER,
-                     need: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+                     need: np.ndarray | None = None, gain: float = 1.0) -> tuple[np.ndarray, ...]:
     """All points of one oscillator with adaptive K: each point is first solved at the size
     (:func:`harmonic_size`) that holds its own input's significant harmonics; while its out-of-band estimate
     exceeds ``tol_k``, it is solved again at the size that holds the estimate's own extent above ``tol_k``
     (at least one harmonic more, by ``EXTENT_MARGIN``), started from the estimate. The points at one size are
     solved together, the smallest size first.
 
-    ``F`` (B, 2k+1) input spectra; ``need``: their extents above 1e-16 of each row's largest (``significant_k``),
-    if known. Returns (c (B, 2K+1) with K the largest reached, K used, residual, iterations, status, tail =
-    out-of-band estimate relative to the largest coefficient, extent of c above 1e-16 of its largest), per point.
+    ``gain * F`` (F (B, 2k+1)) are the input spectra, a row with any non-finite coefficient no input at all;
+    ``need``: their extents above 1e-16 of each row's largest (``significant_k``), if known. Returns (c (B, 2K+1)
+    with K the largest reached, K used, residual, iterations, status, tail = out-of-band estimate relative to the
+    largest coefficient, extent of c above 1e-16 of its largest), per point.
     """
     B = F.shape[0]
     need = significant_k(F, 1e-16) if need is None else need
-    reach = np.zeros(B, dtype=np.int64)  # each solved point's own extent (the next oscillator's need)
-    k_used = np.zeros(B, dtype=np.int64)
-    resid, tail = np.full(B, np.inf), np.full(B, np.inf)
-    iters = np.zeros(B, dtype=np.int64)
-    status = np.full(B, _UNDECIDED)
-    parts = []
-    first = harmonic_size(need, K_min, K_max)
+    first = harmonic_size(np.minimum(need, FIRST_K), K_min, K_max)
+    whole = _kernel(True) if np.sum((4.0 * first + 2.0) ** 3) >= COMPILED_WORK else None
+    if whole is None:  # (the compiled solve scales and checks each row as it reads it)
+        F = gain * F
+        F[~np.isfinite(F).all(axis=1)] = np.nan
     queue: dict[int, list] = {}  # size -> [(points, their starts; None: a mean-field start at that size)]
-    for K in np.unique(first):
-        queue[int(K)] = [(np.flatnonzero(first == K), None)]
+    parts = []
+    if whole is not None:
+        settings = (tol, tol_k, max_iter, 0, CHORD_BUDGET, CHORD_CONTRACTION, SINGLE_COND, FIRST_K,
+                    COMPILED_MARGIN, BIG, MEAN_FIELD_SWEEPS, CUBIC_ITER)
+        coef, k_used, resid, iters, status, tail, reach = whole(F, gain, need, w, mu, wp, D, K_min, K_max,
+                                                                min(K_max, COMPILED_K), settings)
+        back = status == HANDED_BACK
+        if not back.any():
+            return coef, k_used, resid, iters, status, tail, reach
+        F = gain * F
+        F[~np.isfinite(F).all(axis=1)] = np.nan
+        parts.append((np.flatnonzero(~back), coef[~back]))
+        for K in np.unique(k_used[back]):  # beyond COMPILED_K: the numpy path's GMRES directions
+            idx = np.flatnonzero(back & (k_used == K))
+            queue[int(K)] = [(idx, take(coef, idx, int(K)))]
+        status[back] = _UNDECIDED
+    else:
+        reach = np.zeros(B, dtype=np.int64)  # each solved point's own extent (the next oscillator's need)
+        k_used = np.zeros(B, dtype=np.int64)
+        resid, tail = np.full(B, np.inf), np.full(B, np.inf)
+        iters = np.zeros(B, dtype=np.int64)
+        status = np.full(B, _UNDECIDED)
+        for K in np.unique(first):
+            queue[int(K)] = [(np.flatnonzero(first == K), None)]
     while queue:
         K = min(queue)
         pending, starts = [], []
@@ -361,10 +406,9 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D: np.nd
         if src < 0:
             F, upstream_ok, need = external, np.ones(B, bool), None
         else:  # (the input's extent is its source's: scale-free, and known per K solved)
-            F, upstream_ok, need = kappa * coefs[src], solved_ok[src], extents[src] if kappa != 0 else None
-            F[~np.isfinite(F).all(axis=1)] = np.nan  # a row with any non-finite coefficient is no input
+            F, upstream_ok, need = coefs[src], solved_ok[src], extents[src] if kappa != 0 else None
         c, k, rn, it, st, tl, ext = solve_oscillator(F, cf[j], mu[j], wp, D, K_min, K_max, tol, tol_k, max_iter,
-                                                     need)
+                                                     need, 1.0 if src < 0 else kappa)
         extents.append(ext)
         coefs.append(c)
         K_reached = max(K_reached, (c.shape[-1] - 1) // 2)

@@ -32,10 +32,13 @@ from .coefficients import cores, threaded
 
 # (numba's cache of this module does not notice a change to these constants: after editing harmonic_balance.py,
 # delete the __pycache__/hb_kernel*.nbi files too; an install replaces every file and so every cache)
-from .harmonic_balance import _POLISH, _UNDECIDED, HALVINGS, STAGNATION
+from .harmonic_balance import _POLISH, _UNDECIDED, HALVINGS, SINGLE_COND, STAGNATION
 
 _getrf = _LAPACK().numba_xxgetrf(types.float64)  # numba's LAPACK binding: an external symbol, so cacheable
+_getrf32 = _LAPACK().numba_xxgetrf(types.float32)
 _DOUBLE = ord("d")
+_SINGLE = ord("s")
+
 
 
 @njit(cache=True, nogil=True)
@@ -65,24 +68,53 @@ def _residual(c, a, F, P, S, Q, R):
     """R = a c + (|u|^2 u) - F; returns max |R|, NaN if any component is not finite (as numpy's max gives), with
     P, S, Q filled."""
     _products(c, P, S, Q)
-    worst, finite = 0.0, True
     for i in range(c.size):
         R[i] = a[i] * c[i] + Q[i] - F[i]
-        r = abs(R[i])
-        finite &= np.isfinite(r)  # max() would pass over a NaN
-        worst = max(worst, r)
-    return worst if finite else np.nan
+    return max_abs(R)
 
 
 @njit(cache=True, nogil=True)
-def _factor(a, P, S, LU, piv):
-    """The real Newton matrix, column-major in ``LU`` (``LU[col, row]``), factorised in place; LAPACK's info."""
+def max_abs(v):
+    """``numpy.max(numpy.abs(v))`` (NaN if any component is not finite): the largest by squared modulus, whose
+    modulus is then taken (one ``hypot``, not one per component: they were 5 % of the distortion map's time)."""
+    best, at, finite = -1.0, 0, True
+    for i in range(v.size):
+        m2 = v[i].real * v[i].real + v[i].imag * v[i].imag
+        finite &= np.isfinite(v[i].real) and np.isfinite(v[i].imag)
+        if m2 > best:
+            best, at = m2, i
+    if not finite:
+        return np.nan
+    if best == np.inf or 0.0 < best < 1e-290:  # squares out of range: the moduli themselves
+        out = 0.0
+        for i in range(v.size):
+            out = max(out, abs(v[i]))
+        return out
+    return abs(v[at]) if v.size else 0.0
+
+
+@njit(cache=True, nogil=True)
+def _factor32(a, P, S, LU, piv):
+    """The real Newton matrix, column-major in the float32 ``LU`` (``LU[col, row]``), factorised in place by
+    LAPACK's sgetrf; returns its info."""
+    _build(a, P, S, LU)
+    return _getrf32(_SINGLE, LU.shape[0], LU.shape[0], LU.ctypes, LU.shape[0], piv.ctypes)
+
+
+@njit(cache=True, nogil=True)
+def _factor64(a, P, S, LU, piv):
+    """:func:`_factor32` in float64 (dgetrf)."""
+    _build(a, P, S, LU)
+    return _getrf(_DOUBLE, LU.shape[0], LU.shape[0], LU.ctypes, LU.shape[0], piv.ctypes)
+
+
+@njit(cache=True, nogil=True)
+def _build(a, P, S, LU):
+    """The real Newton matrix [[Re, -Im], [Im, Re]] of (J1 + J2, J1 - J2) into ``LU`` (column-major)."""
     n2 = a.size
     for m in range(n2):
         for i in range(n2):
             j1 = 2.0 * P[i - m + n2 - 1]
-            if i == m:
-                j1 += a[i]
             j2 = S[i + m]
             A = j1 + j2
             B = j1 - j2  # the columns of y: i (J1 - J2) = -Im + i Re
@@ -90,8 +122,29 @@ def _factor(a, P, S, LU, piv):
             LU[m, n2 + i] = A.imag
             LU[n2 + m, i] = -B.imag
             LU[n2 + m, n2 + i] = B.real
-    N = 2 * n2
-    return _getrf(_DOUBLE, N, N, LU.ctypes, N, piv.ctypes)
+    for m in range(n2):  # J1's diagonal a_n (outside the loop above: no branch in it)
+        LU[m, m] += a[m].real
+        LU[m, n2 + m] += a[m].imag
+        LU[n2 + m, m] -= a[m].imag
+        LU[n2 + m, n2 + m] += a[m].real
+
+
+@njit(cache=True, nogil=True)
+def _single_will_do(a, c, single_cond):
+    """Whether float32 factors should give Newton directions to ~1e-3 or better. The Newton matrix is
+    ``diag(a_n)`` plus the cubic's part, of norm at most 3 max|u(t)|^2 <= 3 (sum|c_n|)^2, and its symmetric part is
+    at least |mu| (the contraction bound, docs/numerics.md Sec. 3.5). Rows where |a_n| is large are dominated by
+    their diagonal, which partial pivoting keeps accurate; the rest form a core whose condition number is at most
+    ``(|mu| + 6 (sum|c_n|)^2) / |mu|``, which must stay below ``single_cond`` (``SINGLE_COND``: times float32's
+    rounding, 6e-8, 1e-3). A heuristic, not a bound on the LU's error: a step that cannot decrease the residual
+    with float32 factors is taken again with float64 ones (``newton_point``). Never for mu >= 0."""
+    damping = a[0].real  # -mu: the real part of every a_n
+    if not damping > 0:
+        return False
+    total = 0.0
+    for i in range(c.size):
+        total += abs(c[i])
+    return damping + 6.0 * total * total < single_cond * damping
 
 
 @njit(cache=True, nogil=True)
@@ -120,83 +173,111 @@ def _direction(LU, piv, R, x, dc):
 
 
 @njit(cache=True, nogil=True)
-def _newton_rows(c, F, a, tol, max_iter, chord, budget, contraction, rn_out, it_out, st_out, q_out):
-    B, n2 = c.shape
+def workspace(n2):
+    """The arrays one point's Newton iteration at up to 2K + 1 = ``n2`` coefficients works in (P, S, Q, R, Rt,
+    trial, dc, x, the LU factors in float32 and in float64 (flat), piv); :func:`sized` takes a smaller point's
+    views of them (a fresh 8 MB LU per solve at K = 256 cost page faults: 5 % of the distortion map's time)."""
     N = 2 * n2
-    P = np.empty(2 * n2 - 1, np.complex128)
-    S = np.empty(2 * n2 - 1, np.complex128)
-    Q = np.empty(n2, np.complex128)
-    R = np.empty(n2, np.complex128)
-    Rt = np.empty(n2, np.complex128)
-    trial = np.empty(n2, np.complex128)
-    dc = np.empty(n2, np.complex128)
-    x = np.empty(N)
-    LU = np.empty((N, N))
-    piv = np.empty(N, F_INT_nptype)
-    for b in range(B):
-        cb, Fb, ab = c[b], F[b], a[b]
-        rn = _residual(cb, ab, Fb, P, S, Q, R)
-        scale = 1e-300
-        for i in range(n2):
-            scale = max(scale, abs(Fb[i]))
-        status, iters, fresh_steps, held = _UNDECIDED, 0, 0, False
-        for _ in range(budget * max_iter if chord else max_iter):
-            if status == _UNDECIDED and not np.isfinite(rn):
-                status = NON_FINITE
-                break
-            if status == _POLISH:
-                status = OK
-                break
-            if status == _UNDECIDED and rn <= tol * scale:
-                status = _POLISH  # one more step takes the point to rounding level
-            if fresh_steps >= max_iter and not held:
-                break
-            iters += 1
-            fresh = not held
-            if fresh:
-                if _factor(ab, P, S, LU, piv) != 0:
-                    status = SINGULAR_JACOBIAN
-                    break
-                fresh_steps += 1
-                held = chord
-            _direction(LU, piv, R, x, dc)
-            step, accepted, dropped = 1.0, False, False
-            for _h in range(HALVINGS):
-                for i in range(n2):
-                    trial[i] = cb[i] + step * dc[i]
-                rt = _residual(trial, ab, Fb, P, S, Q, Rt)
-                acc = (rt < rn) or (rt <= tol * scale and rt <= rn)
-                if not fresh:
-                    acc = acc and (rt <= contraction * rn or rt <= tol * scale)
-                    if not acc:  # a chord step that does not contract: fresh factors next
-                        held, dropped = False, True
-                        if status == _POLISH:
-                            status = _UNDECIDED
-                        break
-                if acc:
-                    cb[:] = trial
-                    R[:] = Rt
-                    rn, accepted = rt, True
-                    break
-                step *= 0.5
-            if dropped:
-                _residual(cb, ab, Fb, P, S, Q, R)  # P, S of the iterate, for its fresh factors
-                continue
-            if accepted:
-                continue
-            # no decrease possible: stagnation at rounding level is convergence, anything else a failure
-            status = OK if rn <= STAGNATION * tol * scale else NEWTON_FAILED
-            break
-        if status == _POLISH:
-            status = OK
-        elif status == _UNDECIDED:
-            status = OK if rn <= tol * scale else NEWTON_FAILED
-        rn_out[b], it_out[b], st_out[b] = rn, iters, status
-        _full_cubic(cb, P, S, Q, q_out[b])  # for the out-of-band estimate, of the final iterate
+    return (np.empty(2 * n2 - 1, np.complex128), np.empty(2 * n2 - 1, np.complex128), np.empty(n2, np.complex128),
+            np.empty(n2, np.complex128), np.empty(n2, np.complex128), np.empty(n2, np.complex128),
+            np.empty(n2, np.complex128), np.empty(N), np.empty(N * N, np.float32), np.empty(N * N),
+            np.empty(N, F_INT_nptype))
 
 
 @njit(cache=True, nogil=True)
-def _full_cubic(c, P, S, Q, out):
+def sized(work, n2):
+    """Views of ``work`` for a point of ``n2`` coefficients (P, S, Q, R, Rt, trial, dc, x, LU32, LU64 (each
+    (2 n2, 2 n2)), piv)."""
+    P, S, Q, R, Rt, trial, dc, x, LU32, LU64, piv = work
+    N = 2 * n2
+    return (P[: 2 * n2 - 1], S[: 2 * n2 - 1], Q[:n2], R[:n2], Rt[:n2], trial[:n2], dc[:n2], x[:N],
+            LU32[: N * N].reshape((N, N)), LU64[: N * N].reshape((N, N)), piv[:N])
+
+
+@njit(cache=True, nogil=True)
+def newton_point(cb, Fb, ab, tol, max_iter, chord, rules, work):
+    """One point's Newton iteration on (HB), ``cb`` iterated in place; returns (max|R|, iterations, status). On
+    return ``work``'s P holds the spectrum of |u|^2 of ``cb``'s last residual evaluation."""
+    P, S, Q, R, Rt, trial, dc, x, LU32, LU64, piv = work
+    budget, contraction, single_cond = rules
+    n2 = cb.size
+    rn = _residual(cb, ab, Fb, P, S, Q, R)
+    scale = 1e-300
+    for i in range(n2):
+        scale = max(scale, abs(Fb[i]))
+    status, iters, fresh_steps, held = _UNDECIDED, 0, 0, False
+    single, double_only = False, False  # the precision of the factors held; float64 from now on
+    for _ in range(budget * max_iter if chord else max_iter):
+        if status == _UNDECIDED and not np.isfinite(rn):
+            status = NON_FINITE
+            break
+        if status == _POLISH:
+            status = OK
+            break
+        if status == _UNDECIDED and rn <= tol * scale:
+            status = _POLISH  # one more step takes the point to rounding level
+        if fresh_steps >= max_iter and not held:
+            break
+        iters += 1
+        fresh = not held
+        if fresh:
+            single = not double_only and _single_will_do(ab, cb, single_cond)
+            if (_factor32(ab, P, S, LU32, piv) if single else _factor64(ab, P, S, LU64, piv)) != 0:
+                status = SINGULAR_JACOBIAN
+                break
+            fresh_steps += 1
+            held = chord
+        if single:
+            _direction(LU32, piv, R, x, dc)
+        else:
+            _direction(LU64, piv, R, x, dc)
+        step, accepted, dropped = 1.0, False, False
+        for _h in range(HALVINGS):
+            for i in range(n2):
+                trial[i] = cb[i] + step * dc[i]
+            rt = _residual(trial, ab, Fb, P, S, Q, Rt)
+            acc = (rt < rn) or (rt <= tol * scale and rt <= rn)
+            if not fresh:
+                acc = acc and (rt <= contraction * rn or rt <= tol * scale)
+                if not acc:  # a chord step that does not contract: fresh factors next
+                    held, dropped = False, True
+                    if status == _POLISH:
+                        status = _UNDECIDED
+                    break
+            if acc:
+                cb[:] = trial
+                R[:] = Rt
+                rn, accepted = rt, True
+                break
+            step *= 0.5
+        if dropped:
+            _residual(cb, ab, Fb, P, S, Q, R)  # P, S of the iterate, for its fresh factors
+            continue
+        if accepted:
+            continue
+        if single and not rn <= STAGNATION * tol * scale:  # float32 factors not good enough after all: float64
+            double_only, held = True, False
+            continue
+        # no decrease possible: stagnation at rounding level is convergence, anything else a failure
+        status = OK if rn <= STAGNATION * tol * scale else NEWTON_FAILED
+        break
+    if status == _POLISH:
+        status = OK
+    elif status == _UNDECIDED:
+        status = OK if rn <= tol * scale else NEWTON_FAILED
+    return rn, iters, status
+
+
+@njit(cache=True, nogil=True)
+def _newton_rows(c, F, a, tol, max_iter, chord, rules, rn_out, it_out, st_out, q_out):
+    work = sized(workspace(c.shape[1]), c.shape[1])
+    for b in range(c.shape[0]):
+        rn_out[b], it_out[b], st_out[b] = newton_point(c[b], F[b], a[b], tol, max_iter, chord, rules, work)
+        full_cubic(c[b], work[0], work[1], work[2], q_out[b])  # for the out-of-band estimate, of the final iterate
+
+
+@njit(cache=True, nogil=True)
+def full_cubic(c, P, S, Q, out):
     """The whole spectrum of |u|^2 u (-3K..3K) of one point: the convolution of its P with c."""
     _products(c, P, S, Q)
     n2 = c.size
@@ -208,10 +289,11 @@ def _full_cubic(c, P, S, Q, out):
 
 
 def newton_compiled(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float, max_iter: int, chord: bool,
-                    budget: int, contraction: float) -> tuple[np.ndarray, ...]:
+                    budget: int, contraction: float, single_cond: float = SINGLE_COND) -> tuple[np.ndarray, ...]:
     """``harmonic_balance.newton`` for stacked points (rows of ``c``, ``F``, ``a``), each point's iteration in
     the compiled kernel, the rows split over the cores (the kernel releases the GIL; docs/numerics.md Sec. 3.2).
-    Returns (c, residual max|R|, iterations, status, the spectrum of |u|^2 u on -3K..3K)."""
+    ``single_cond``: the condition bound below which factors are float32 (0: always float64). Returns (c,
+    residual max|R|, iterations, status, the spectrum of |u|^2 u on -3K..3K)."""
     c = np.array(c, dtype=complex, order="C")  # the kernel's own copy, iterated in place
     F = np.ascontiguousarray(F, dtype=complex)
     a = np.ascontiguousarray(a, dtype=complex)
@@ -222,7 +304,8 @@ def newton_compiled(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float, max
 
     def work(rows: np.ndarray) -> None:
         sl = slice(int(rows[0]), int(rows[-1]) + 1)
-        _newton_rows(c[sl], F[sl], a[sl], tol, max_iter, chord, budget, contraction, rn[sl], it[sl], st[sl], q[sl])
+        _newton_rows(c[sl], F[sl], a[sl], tol, max_iter, chord, (int(budget), float(contraction), float(single_cond)),
+                     rn[sl], it[sl], st[sl], q[sl])
 
     parts = [p for p in parts if p.size]
     with _one_blas_thread(min(len(parts), cores()) > 1):
