@@ -246,7 +246,8 @@ def solve_oscillator_compiled(F: np.ndarray, gain: float, need: np.ndarray, w: f
     loud points, which need the most harmonics, lie together on a grid). ``settings``: (tol, tol_k, max_iter,
     chord_k, budget, contraction, single_cond, first_k, margin, big_frac, sweeps, cubic_iter). Returns
     (c (B, 2K+1) at the largest K reached, NaN rows where no start was possible, and per point K, residual,
-    iterations, status, tail, extent); the status HANDED_BACK marks the points to finish elsewhere, c then their start at size K."""
+    iterations, status, tail, extent); the status HANDED_BACK marks the points to finish elsewhere, c then their
+    start at size K."""
     F = np.ascontiguousarray(F, dtype=complex)  # (a solved upstream spectrum is: no copy)
     need = np.ascontiguousarray(need, dtype=np.int64)
     wp, D = np.ascontiguousarray(wp, dtype=float), np.ascontiguousarray(D, dtype=float)
