@@ -33,7 +33,7 @@ stacked matrices built in blocks of bounded size and the LU factors kept for cho
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from functools import lru_cache
 
 import numpy as np
@@ -69,7 +69,7 @@ COMPILED_WORK, COMPILED_K = 1e7, 256
 #: A point is first solved at no more than FIRST_K harmonics, whatever its input holds: a close start, at little
 #: cost, for the sizes above (on the distortion map a loud point's first solve at K = 224-256 took 15-19 Newton
 #: and chord steps from the mean-field start; starting at 32 the map took 7.0 s instead of 8.8 s, one run each).
-FIRST_K = 32
+FIRST_K = 16
 #: The compiled kernels factorise in float32 (LAPACK sgetrf: 1.7 ms against 3.3 ms at K = 128, 9.7 against 18.8
 #: at K = 256, one thread) where the Newton matrix's condition estimate times float32's rounding stays below 1e-3
 #: (``hb_kernel._single_will_do``). The residual, the iterates and the directions' arithmetic stay float64, so the
@@ -246,6 +246,25 @@ def out_of_band(c: np.ndarray, F: np.ndarray, a_wide: np.ndarray,
     return est, np.max(outside, axis=1)
 
 
+def as_array(c: np.ndarray | Sequence) -> np.ndarray:
+    """An oscillator's states as one array (B, 2K+1) at the widest point's K: ``c`` itself, or the rows the
+    compiled solve returns (``hb_point.rows``) centred and zero-padded, NaN rows where no state."""
+    if isinstance(c, np.ndarray):
+        return c
+    from .hb_point import dense
+
+    return dense(c)
+
+
+def width(c: np.ndarray | Sequence) -> int:
+    """The largest K among an oscillator's states (an array's, or the compiled solve's rows')."""
+    if isinstance(c, np.ndarray):
+        return (c.shape[-1] - 1) // 2
+    from .hb_point import widest
+
+    return widest(c)
+
+
 def harmonic_size(k: np.ndarray, K_min: int, K_max: int) -> np.ndarray:
     """The truncation K to solve at for a wanted extent ``k`` (array; docs/numerics.md Sec. 3.4): ``k`` itself up
     to 8, above that ``k`` rounded up to a quarter of its octave (10, 12, 14, 16, 20, ...: at most 25 % more
@@ -256,26 +275,32 @@ def harmonic_size(k: np.ndarray, K_min: int, K_max: int) -> np.ndarray:
     return np.minimum(-(-k // step) * step, K_max)
 
 
-def solve_oscillator(F: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.ndarray, K_min: int, K_max: int,
-                     tol: float = TOL, tol_k: float = TOL_K, max_iter: int = MAX_ITER,
-                     need: np.ndarray | None = None, gain: float = 1.0) -> tuple[np.ndarray, ...]:
+def solve_oscillator(F: np.ndarray | Sequence, w: float, mu: float, wp: np.ndarray, D: np.ndarray, K_min: int,
+                     K_max: int, tol: float = TOL, tol_k: float = TOL_K, max_iter: int = MAX_ITER,
+                     need: np.ndarray | None = None, gain: float = 1.0) -> tuple:
     """All points of one oscillator with adaptive K: each point is first solved at the size
     (:func:`harmonic_size`) that holds its own input's significant harmonics; while its out-of-band estimate
     exceeds ``tol_k``, it is solved again at the size that holds the estimate's own extent above ``tol_k``
     (at least one harmonic more, by ``EXTENT_MARGIN``), started from the estimate. The points at one size are
     solved together, the smallest size first.
 
-    ``gain * F`` (F (B, 2k+1)) are the input spectra, a row with any non-finite coefficient no input at all;
-    ``need``: their extents above 1e-16 of each row's largest (``significant_k``), if known. Returns (c (B, 2K+1)
-    with K the largest reached, K used, residual, iterations, status, tail = out-of-band estimate relative to the
-    largest coefficient, extent of c above 1e-16 of its largest), per point.
+    ``gain * F`` (F (B, 2k+1), or rows as this returns them) are the input spectra, a row with any non-finite
+    coefficient no input at all; ``need``: their extents above 1e-16 of each row's largest (``significant_k``),
+    if known. Returns (c, K used, residual, iterations, status, tail = out-of-band estimate relative to the
+    largest coefficient, extent of c above 1e-16 of its largest), per point; c is (B, 2K+1) with K the largest
+    reached, or, from the compiled solve, rows each at its own K (:func:`as_array` makes the array).
     """
-    B = F.shape[0]
+    if not isinstance(F, np.ndarray):  # rows from the compiled solve of the oscillator above
+        from . import hb_point
+
+        if need is None:
+            F = hb_point.dense(F)
+    B = len(F)
     need = significant_k(F, 1e-16) if need is None else need
     first = harmonic_size(np.minimum(need, FIRST_K), K_min, K_max)
     whole = _kernel(True) if np.sum((4.0 * first + 2.0) ** 3) >= COMPILED_WORK else None
     if whole is None:  # (the compiled solve scales and checks each row as it reads it)
-        F = gain * F
+        F = gain * as_array(F)
         F[~np.isfinite(F).all(axis=1)] = np.nan
     queue: dict[int, list] = {}  # size -> [(points, their starts; None: a mean-field start at that size)]
     parts = []
@@ -287,7 +312,8 @@ def solve_oscillator(F: np.ndarray, w: float, mu: float, wp: np.ndarray, D: np.n
         back = status == HANDED_BACK
         if not back.any():
             return coef, k_used, resid, iters, status, tail, reach
-        F = gain * F
+        coef = as_array(coef)
+        F = gain * as_array(F)
         F[~np.isfinite(F).all(axis=1)] = np.nan
         parts.append((np.flatnonzero(~back), coef[~back]))
         for K in np.unique(k_used[back]):  # beyond COMPILED_K: the numpy path's GMRES directions
@@ -396,7 +422,7 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D: np.nd
     cols = {name: np.zeros((B, N), dtype=dt) for name, dt in (("k", np.int64), ("resid", float), ("iters", np.int64),
                                                                ("status", np.int64), ("tail", float), ("floq", float))}
     cols["floq"][:] = np.nan
-    coefs: list[np.ndarray | None] = []
+    coefs: list[np.ndarray | Sequence | None] = []
     extents: list[np.ndarray] = []
     last_use = {int(src): j for j, src in enumerate(feeds) if src >= 0}
     picked = None if components is None else np.zeros((B, N, len(components)), dtype=complex)
@@ -411,11 +437,17 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D: np.nd
                                                      need, 1.0 if src < 0 else kappa)
         extents.append(ext)
         coefs.append(c)
-        K_reached = max(K_reached, (c.shape[-1] - 1) // 2)
+        K_reached = max(K_reached, width(c))
         if picked is not None:
-            kc, comps = (c.shape[-1] - 1) // 2, np.asarray(components)
-            inside = np.abs(comps) <= kc  # beyond the K reached: zero (as ``picked`` starts)
-            picked[:, j, inside] = c[:, kc + comps[inside]]
+            comps = np.asarray(components)
+            if isinstance(c, np.ndarray):
+                kc = (c.shape[-1] - 1) // 2
+                inside = np.abs(comps) <= kc  # beyond the K reached: zero (as ``picked`` starts)
+                picked[:, j, inside] = c[:, kc + comps[inside]]
+            else:
+                from .hb_point import pick
+
+                picked[:, j] = pick(c, comps)
             for i in range(j + 1):
                 if last_use.get(i, -1) <= j:
                     coefs[i] = None  # no oscillator below is fed by it
@@ -423,17 +455,20 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D: np.nd
         solved_ok.append(st == OK)
         for name, v in (("k", k), ("resid", rn), ("iters", it), ("status", st), ("tail", tl)):
             cols[name][:, j] = v
-        good = np.isfinite(c).all(axis=1)
-        if stability == 1:
-            cols["floq"][good, j] = floquet_bound(c[good], cf[j], mu[j])
-        elif stability == 2:
-            cols["floq"][good, j] = hill_max_real(c[good], cf[j], mu[j], wp[good], D[good])
+        if stability:
+            c = as_array(c)
+            good = np.isfinite(c).all(axis=1)
+            if stability == 1:
+                cols["floq"][good, j] = floquet_bound(c[good], cf[j], mu[j])
+            else:
+                cols["floq"][good, j] = hill_max_real(c[good], cf[j], mu[j], wp[good], D[good])
         if progress is not None:
             progress(j + 1, N)
     if picked is not None:
         return picked, cols["k"], cols["resid"], cols["iters"], cols["status"], cols["tail"], cols["floq"]
     coef = np.zeros((B, N, 2 * K_reached + 1), dtype=complex)
     for j, c in enumerate(coefs):
+        c = as_array(c)
         k = (c.shape[-1] - 1) // 2
         coef[:, j, K_reached - k : K_reached + k + 1] = c
     return coef, cols["k"], cols["resid"], cols["iters"], cols["status"], cols["tail"], cols["floq"]

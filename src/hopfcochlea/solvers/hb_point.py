@@ -226,44 +226,110 @@ def _solve_rows(rows, F, gain, need, w, mu, wp, D, K_min, K_max, k_top, tol, tol
 
 
 @njit(cache=True, nogil=True)
-def _place(states, rows, out):
-    """Row ``rows[i]`` of ``out`` is ``states[i]`` centred and zero-padded (all NaN where not solved)."""
-    Kmax = (out.shape[1] - 1) // 2
+def _merge(out, rows, states):
+    """``out[rows[i]] = states[i]``: one chunk's states into the oscillator's list of B."""
     for i in range(rows.size):
-        c = states[i]
+        out[rows[i]] = states[i]
+
+
+@njit(cache=True)
+def _blank(B):
+    out = List()
+    for _ in range(B):
+        out.append(np.empty(0, np.complex128))
+    return out
+
+
+@njit(cache=True)
+def _rows_of(F):
+    out = List()
+    for r in range(F.shape[0]):
+        out.append(F[r].copy())
+    return out
+
+
+@njit(cache=True)
+def _dense(states, out):
+    Kmax = (out.shape[1] - 1) // 2
+    for r in range(len(states)):
+        c = states[r]
         if c.size:
             k = (c.size - 1) // 2
-            out[rows[i], :] = 0.0
-            out[rows[i], Kmax - k : Kmax + k + 1] = c
+            out[r, :] = 0.0
+            out[r, Kmax - k : Kmax + k + 1] = c
         else:
-            out[rows[i], :] = np.nan
+            out[r, :] = np.nan
 
 
-def solve_oscillator_compiled(F: np.ndarray, gain: float, need: np.ndarray, w: float, mu: float, wp: np.ndarray,
-                              D: np.ndarray, K_min: int, K_max: int, k_top: int, settings: tuple
-                              ) -> tuple[np.ndarray, ...]:
+@njit(cache=True)
+def _pick(states, comps, out):
+    for r in range(len(states)):
+        c = states[r]
+        k = (c.size - 1) // 2
+        for i in range(comps.size):
+            out[r, i] = np.nan if c.size == 0 else (c[k + comps[i]] if abs(comps[i]) <= k else 0.0)
+
+
+@njit(cache=True)
+def _widest(states):
+    out = 0
+    for r in range(len(states)):
+        out = max(out, (states[r].size - 1) // 2)
+    return out
+
+
+def rows(F: np.ndarray | List) -> List:
+    """The spectra of an oscillator's points as a list of rows, each at its own K (an empty row: no state)."""
+    return F if isinstance(F, List) else _rows_of(np.ascontiguousarray(F, dtype=complex))
+
+
+def widest(states: List) -> int:
+    """The largest K among the rows."""
+    return int(_widest(states))
+
+
+def dense(states: List, K: int | None = None) -> np.ndarray:
+    """The rows as a (B, 2K+1) array, centred and zero-padded (K: the widest's if not given; NaN rows where no
+    state)."""
+    out = np.empty((len(states), 2 * (widest(states) if K is None else K) + 1), complex)
+    _dense(states, out)
+    return out
+
+
+def pick(states: List, components: np.ndarray) -> np.ndarray:
+    """Coefficients n = ``components`` of every row, (B, len(components)): zero beyond a row's K, NaN where no
+    state (as from :func:`dense`)."""
+    out = np.empty((len(states), len(components)), complex)
+    _pick(states, np.asarray(components, dtype=np.int64), out)
+    return out
+
+
+def solve_oscillator_compiled(F: np.ndarray | List, gain: float, need: np.ndarray, w: float, mu: float,
+                              wp: np.ndarray, D: np.ndarray, K_min: int, K_max: int, k_top: int, settings: tuple
+                              ) -> tuple:
     """Every point of one oscillator through :func:`_solve_point`, the points interleaved over the cores (the
-    loud points, which need the most harmonics, lie together on a grid). ``settings``: (tol, tol_k, max_iter,
-    chord_k, budget, contraction, single_cond, first_k, margin, big_frac, sweeps, cubic_iter). Returns
-    (c (B, 2K+1) at the largest K reached, NaN rows where no start was possible, and per point K, residual,
-    iterations, status, tail, extent); the status HANDED_BACK marks the points to finish elsewhere, c then their
-    start at size K."""
-    F = np.ascontiguousarray(F, dtype=complex)  # (a solved upstream spectrum is: no copy)
+    loud points, which need the most harmonics, lie together on a grid). ``F``: the input spectra, an array
+    (B, 2k+1) or rows (:func:`rows`). ``settings``: (tol, tol_k, max_iter, chord_k, budget, contraction,
+    single_cond, first_k, margin, big_frac, sweeps, cubic_iter). Returns (the states as rows, each at its own K,
+    empty where no start was possible; and per point K, residual, iterations, status, tail, extent); the status
+    HANDED_BACK marks the points to finish elsewhere, their row then their start at size K. Rows, not one
+    array as wide as the widest point: on the distortion map that array (50 MB per oscillator) and its copies
+    had cost 0.3 s of serial work."""
+    F = rows(F)
     need = np.ascontiguousarray(need, dtype=np.int64)
     wp, D = np.ascontiguousarray(wp, dtype=float), np.ascontiguousarray(D, dtype=float)
-    B = F.shape[0]
+    B = len(F)
     k_used, iters, status, reach = (np.zeros(B, dtype=np.int64) for _ in range(4))
     resid, tail = np.full(B, np.inf), np.full(B, np.inf)
     parts = [np.arange(s, B, step, dtype=np.int64) for step in [min(B, 8 * cores())] for s in range(step)]
 
-    def work(rows: np.ndarray):
-        return _solve_rows(rows, F, float(gain), need, float(w), float(mu), wp, D, int(K_min), int(K_max), int(k_top),
+    def work(idx: np.ndarray):
+        return _solve_rows(idx, F, float(gain), need, float(w), float(mu), wp, D, int(K_min), int(K_max), int(k_top),
                            *settings, k_used, resid, iters, status, tail, reach)
 
     with _one_blas_thread(min(len(parts), cores()) > 1):
         states = threaded(work, parts)
-    Kmax = int(k_used.max(initial=K_min))
-    coef = np.empty((B, 2 * Kmax + 1), complex)  # every row written by _place
-    for rows, s in zip(parts, states, strict=True):
-        _place(s, rows, coef)
-    return coef, k_used, resid, iters, status, tail, reach
+    out = _blank(B)
+    for idx, s in zip(parts, states, strict=True):
+        _merge(out, idx, s)
+    return out, k_used, resid, iters, status, tail, reach
