@@ -25,6 +25,7 @@ from scipy.integrate import solve_ivp
 
 from hopfcochlea import Cochlea, TwoTone, steady_state
 from hopfcochlea.solvers import harmonic_balance as hb
+from hopfcochlea.solvers import hb_chain
 from hopfcochlea.units import db_spl_to_amplitude
 
 PROBE_DB, SUP_DB, RATIO = 30.0, 60.0, 8.0
@@ -162,7 +163,7 @@ def main() -> None:
     wp = float(c.cf_rad_s[4])
     arrs = (np.full((1, 1), wp), np.full((1, 1), (RATIO - 1) * wp), np.full((1, 1), db_spl_to_amplitude(PROBE_DB) + 0j),
             np.full((1, 1), db_spl_to_amplitude(SUP_DB) + 0j))
-    t_kernel = best_of(lambda: hb.solve(c.cf_rad_s, c.mu, 1.0, *(a.ravel() for a in arrs), 4, 256, 1), 50)
+    t_kernel = best_of(lambda: hb_chain.solve(c.cf_rad_s, c.mu, 1.0, *(a.ravel() for a in arrs), 4, 256, 1), 50)
     t_api = best_of(lambda: steady_state(c, stim, method="hb"), 50)
     steady_state(c, stim, method="time")
     t_td = best_of(lambda: steady_state(c, stim, method="time"), 5)

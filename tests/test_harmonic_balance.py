@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 
 from hopfcochlea import Cochlea, NotConvergedError, Status, Tones, TwoTone, single_tone_response, steady_state
 from hopfcochlea.solvers import harmonic_balance as hb
+from hopfcochlea.solvers import hb_chain
 
 from .invariants import power_balance
 from .test_time_domain import MODELS
@@ -136,8 +137,8 @@ def test_k_follows_the_spectrum_it_needs():
     lev = np.array([80.0, 70.0, 80.0, 60.0])
     amp = (1e-4 * 10 ** (lev / 20)).astype(complex)
     w1 = w2 / ratio
-    got = hb.solve(c.cf_rad_s, c.mu, 1.0, w1, w2 - w1, amp, amp, 4, 256, 0)
-    ref = hb.solve(c.cf_rad_s, c.mu, 1.0, w1, w2 - w1, amp, amp, 512, 512, 0)
+    got = hb_chain.solve(c.cf_rad_s, c.mu, 1.0, w1, w2 - w1, amp, amp, 4, 256, 0)
+    ref = hb_chain.solve(c.cf_rad_s, c.mu, 1.0, w1, w2 - w1, amp, amp, 512, 512, 0)
     assert np.all(got[4] == hb.OK) and np.all(ref[4] == hb.OK)
     mag = np.abs(ref[0])
     n = np.abs(np.arange(-512, 513))
@@ -216,7 +217,7 @@ def test_a_failed_point_does_not_abort_the_grid():
     wp = np.full(3, 6250.0)
     f = np.array([1e-2, np.nan, 1e-2], complex)
     g = np.full(3, 1e-1, complex)
-    coef, k_used, resid, iters, status, tail, floq = hb.solve(cochlea.cf_rad_s, cochlea.mu, 1.0, wp, 7 * wp, f, g,
+    coef, k_used, resid, iters, status, tail, floq = hb_chain.solve(cochlea.cf_rad_s, cochlea.mu, 1.0, wp, 7 * wp, f, g,
                                                               4, 256)
     assert status[1, 0] == Status.NON_FINITE and np.all(status[1, 1:] == Status.INPUT_NOT_CONVERGED)
     assert np.all(status[[0, 2]] == Status.OK)

@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 from . import dataset
 from .errors import InputError, NotConvergedError, SelfOscillationError
 from .model import Cochlea
-from .solvers import harmonic_balance as hb
+from .solvers import hb_chain
 from .solvers.coefficients import floquet_bound
 from .status import OK, TIME_BUDGET, VERIFY_FAILED
 from .status import summary as status_summary
@@ -242,9 +242,10 @@ def solve_two_tone(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarra
     cf, mu, kappa = cochlea.cf_rad_s, cochlea.mu, cochlea.coupling
     f, g = f.astype(complex), g.astype(complex)
     if opts.path == "hb":
-        coef, k_used, resid, iters, status, tail, floq = hb.solve(cf, mu, kappa, wp, D, f, g, opts.k_min, opts.k_max,
-                                                                  STABILITY[opts.stability], progress,
-                                                                  feeds=cochlea.feeds, components=components)
+        coef, k_used, resid, iters, status, tail, floq = hb_chain.solve(cf, mu, kappa, wp, D, f, g, opts.k_min,
+                                                                        opts.k_max, STABILITY[opts.stability],
+                                                                        progress, feeds=cochlea.feeds,
+                                                                        components=components)
         K = (coef.shape[-1] - 1) // 2 if components is None else int(k_used.max(initial=opts.k_min))
         out = {"spectrum": coef, "n_harmonics": k_used, "residual": resid, "iterations": iters, "truncation": tail,
                "status": status, "K": K}
@@ -255,7 +256,7 @@ def solve_two_tone(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarra
             if k2 > 1024:  # cannot double: no verdict rather than a comparison of K with itself
                 out["doubling_change"] = np.full(status.shape, np.nan)
             else:
-                big = hb.solve(cf, mu, kappa, wp, D, f, g, k2, k2, 0, feeds=cochlea.feeds)[0]
+                big = hb_chain.solve(cf, mu, kappa, wp, D, f, g, k2, k2, 0, feeds=cochlea.feeds)[0]
                 big = big[..., k2 - K : k2 + K + 1]
                 scale = np.maximum(np.abs(coef).max(axis=-1), 1e-300)
                 out["doubling_change"] = np.abs(big - coef).max(axis=-1) / scale
