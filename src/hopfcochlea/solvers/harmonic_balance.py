@@ -72,11 +72,12 @@ COMPILED_WORK, COMPILED_K = 1e7, 256
 #: and chord steps from the mean-field start; starting at 32 the map took 7.0 s instead of 8.8 s, one run each).
 FIRST_K = 16
 #: The compiled kernels factorise in float32 (LAPACK sgetrf: 1.7 ms against 3.3 ms at K = 128, 9.7 against 18.8
-#: at K = 256, one thread) where the Newton matrix's condition estimate times float32's rounding stays below 1e-3
-#: (``hb_kernel._single_will_do``). The residual, the iterates and the directions' arithmetic stay float64, so the
-#: factors' precision changes the number of steps, never the solution; a step float32 factors cannot make
-#: decrease the residual is taken again with float64 ones.
-SINGLE_COND = 1e-3 / 6e-8
+#: at K = 256, one thread) and keep a fresh direction from those factors if it solves the Newton system to
+#: SINGLE_TOL (its linear misfit ``max|J dc + R| / max|R|``, J applied exactly); else the point goes on with
+#: float64 factors. The residual, the iterates and the directions' arithmetic stay float64, so the factors'
+#: precision changes the number of steps, never the solution. (The paper chain's Newton matrices have condition
+#: numbers of 20-100; float32 directions there are good to ~1e-6.)
+SINGLE_TOL = 1e-3
 #: ``products`` goes point by point when there are at most this many points per coefficient.
 ROW_FACTOR = 8
 #: Transient per-point states of a Newton iteration, and of a point the compiled solve hands back (never
@@ -126,7 +127,7 @@ def _kernel(whole: bool = False) -> Callable | None:
             from .hb_point import solve_oscillator_compiled as kernel
 
             kernel(F, 1.0, np.ones(1, np.int64), 1.0, -0.05, np.ones(1), np.full(1, 0.1), 4, 8, 8,
-                   (TOL, TOL_K, MAX_ITER, 0, CHORD_BUDGET, CHORD_CONTRACTION, SINGLE_COND, FIRST_K,
+                   (TOL, TOL_K, MAX_ITER, 0, CHORD_BUDGET, CHORD_CONTRACTION, SINGLE_TOL, FIRST_K,
                     COMPILED_MARGIN, BIG, MEAN_FIELD_SWEEPS, CUBIC_ITER))
         else:
             from .hb_kernel import newton_compiled as kernel
@@ -306,7 +307,7 @@ def solve_oscillator(F: np.ndarray | Sequence, w: float, mu: float, wp: np.ndarr
     queue: dict[int, list] = {}  # size -> [(points, their starts; None: a mean-field start at that size)]
     parts = []
     if whole is not None:
-        settings = (tol, tol_k, max_iter, 0, CHORD_BUDGET, CHORD_CONTRACTION, SINGLE_COND, FIRST_K,
+        settings = (tol, tol_k, max_iter, 0, CHORD_BUDGET, CHORD_CONTRACTION, SINGLE_TOL, FIRST_K,
                     COMPILED_MARGIN, BIG, MEAN_FIELD_SWEEPS, CUBIC_ITER)
         coef, k_used, resid, iters, status, tail, reach = whole(F, gain, need, w, mu, wp, D, K_min, K_max,
                                                                 min(K_max, COMPILED_K), settings)

@@ -32,7 +32,7 @@ from .coefficients import cores, threaded
 
 # (numba's cache of this module does not notice a change to these constants: after editing harmonic_balance.py,
 # delete the __pycache__/hb_kernel*.nbi files too; an install replaces every file and so every cache)
-from .harmonic_balance import _POLISH, _UNDECIDED, HALVINGS, SINGLE_COND, STAGNATION
+from .harmonic_balance import _POLISH, _UNDECIDED, HALVINGS, SINGLE_TOL, STAGNATION
 
 _getrf = _LAPACK().numba_xxgetrf(types.float64)  # numba's LAPACK binding: an external symbol, so cacheable
 _getrf32 = _LAPACK().numba_xxgetrf(types.float32)
@@ -130,21 +130,19 @@ def _build(a, P, S, LU):
 
 
 @njit(cache=True, nogil=True)
-def _single_will_do(a, c, single_cond):
-    """Whether float32 factors should give Newton directions to ~1e-3 or better. The Newton matrix is
-    ``diag(a_n)`` plus the cubic's part, of norm at most 3 max|u(t)|^2 <= 3 (sum|c_n|)^2, and its symmetric part is
-    at least |mu| (the contraction bound, docs/numerics.md Sec. 3.5). Rows where |a_n| is large are dominated by
-    their diagonal, which partial pivoting keeps accurate; the rest form a core whose condition number is at most
-    ``(|mu| + 6 (sum|c_n|)^2) / |mu|``, which must stay below ``single_cond`` (``SINGLE_COND``: times float32's
-    rounding, 6e-8, 1e-3). A heuristic, not a bound on the LU's error: a step that cannot decrease the residual
-    with float32 factors is taken again with float64 ones (``newton_point``). Never for mu >= 0."""
-    damping = a[0].real  # -mu: the real part of every a_n
-    if not damping > 0:
-        return False
-    total = 0.0
-    for i in range(c.size):
-        total += abs(c[i])
-    return damping + 6.0 * total * total < single_cond * damping
+def _linear_misfit(a, P, S, dc, R):
+    """``max|J dc + R| / max|R|``: how far a Newton direction is from solving the Newton system exactly, with J
+    applied through its structure, ``(J dc)_n = a_n dc_n + 2 (P * dc)_n + (S * conj(dc))_n`` (direct sums, as
+    many operations as one residual)."""
+    n2 = dc.size
+    worst = 0.0
+    for i in range(n2):
+        acc = a[i] * dc[i] + R[i]
+        for m in range(n2):
+            acc += 2.0 * P[i - m + n2 - 1] * dc[m] + S[i + m] * np.conj(dc[m])
+        worst = max(worst, abs(acc))
+    top = max_abs(R)
+    return worst / top if top > 0 else 0.0
 
 
 @njit(cache=True, nogil=True)
@@ -199,14 +197,14 @@ def newton_point(cb, Fb, ab, tol, max_iter, chord, rules, work):
     """One point's Newton iteration on (HB), ``cb`` iterated in place; returns (max|R|, iterations, status). On
     return ``work``'s P holds the spectrum of |u|^2 of ``cb``'s last residual evaluation."""
     P, S, Q, R, Rt, trial, dc, x, LU32, LU64, piv = work
-    budget, contraction, single_cond = rules
+    budget, contraction, single_tol = rules
     n2 = cb.size
     rn = _residual(cb, ab, Fb, P, S, Q, R)
     scale = 1e-300
     for i in range(n2):
         scale = max(scale, abs(Fb[i]))
     status, iters, fresh_steps, held = _UNDECIDED, 0, 0, False
-    single, double_only = False, False  # the precision of the factors held; float64 from now on
+    single, double_only = False, single_tol <= 0  # the precision of the factors held; float64 from now on
     for _ in range(budget * max_iter if chord else max_iter):
         if status == _UNDECIDED and not np.isfinite(rn):
             status = NON_FINITE
@@ -221,13 +219,19 @@ def newton_point(cb, Fb, ab, tol, max_iter, chord, rules, work):
         iters += 1
         fresh = not held
         if fresh:
-            single = not double_only and _single_will_do(ab, cb, single_cond)
-            if (_factor32(ab, P, S, LU32, piv) if single else _factor64(ab, P, S, LU64, piv)) != 0:
-                status = SINGULAR_JACOBIAN
-                break
+            single = not double_only and _factor32(ab, P, S, LU32, piv) == 0
+            if single:
+                _direction(LU32, piv, R, x, dc)
+                if not _linear_misfit(ab, P, S, dc, R) <= single_tol:  # float32 not enough here: float64 from now
+                    single, double_only = False, True
+            if not single:
+                if _factor64(ab, P, S, LU64, piv) != 0:
+                    status = SINGULAR_JACOBIAN
+                    break
+                _direction(LU64, piv, R, x, dc)
             fresh_steps += 1
             held = chord
-        if single:
+        elif single:
             _direction(LU32, piv, R, x, dc)
         else:
             _direction(LU64, piv, R, x, dc)
@@ -254,9 +258,6 @@ def newton_point(cb, Fb, ab, tol, max_iter, chord, rules, work):
             _residual(cb, ab, Fb, P, S, Q, R)  # P, S of the iterate, for its fresh factors
             continue
         if accepted:
-            continue
-        if single and not rn <= STAGNATION * tol * scale:  # float32 factors not good enough after all: float64
-            double_only, held = True, False
             continue
         # no decrease possible: stagnation at rounding level is convergence, anything else a failure
         status = OK if rn <= STAGNATION * tol * scale else NEWTON_FAILED
@@ -289,10 +290,10 @@ def full_cubic(c, P, S, Q, out):
 
 
 def newton_compiled(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float, max_iter: int, chord: bool,
-                    budget: int, contraction: float, single_cond: float = SINGLE_COND) -> tuple[np.ndarray, ...]:
+                    budget: int, contraction: float, single_tol: float = SINGLE_TOL) -> tuple[np.ndarray, ...]:
     """``harmonic_balance.newton`` for stacked points (rows of ``c``, ``F``, ``a``), each point's iteration in
     the compiled kernel, the rows split over the cores (the kernel releases the GIL; docs/numerics.md Sec. 3.2).
-    ``single_cond``: the condition bound below which factors are float32 (0: always float64). Returns (c,
+    ``single_tol``: the largest linear misfit of a float32 direction (0: float64 factors only). Returns (c,
     residual max|R|, iterations, status, the spectrum of |u|^2 u on -3K..3K)."""
     c = np.array(c, dtype=complex, order="C")  # the kernel's own copy, iterated in place
     F = np.ascontiguousarray(F, dtype=complex)
@@ -304,7 +305,7 @@ def newton_compiled(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float, max
 
     def work(rows: np.ndarray) -> None:
         sl = slice(int(rows[0]), int(rows[-1]) + 1)
-        _newton_rows(c[sl], F[sl], a[sl], tol, max_iter, chord, (int(budget), float(contraction), float(single_cond)),
+        _newton_rows(c[sl], F[sl], a[sl], tol, max_iter, chord, (int(budget), float(contraction), float(single_tol)),
                      rn[sl], it[sl], st[sl], q[sl])
 
     parts = [p for p in parts if p.size]

@@ -149,7 +149,7 @@ def _extent(c, floor):
 
 @njit(cache=True, nogil=True)
 def _solve_point(Fb, need, w, mu, wp, D, K_min, K_max, k_top, tol, tol_k, max_iter, chord_k, budget, contraction,
-                 single_cond, first_k, margin, big_frac, sweeps, cubic_iter, space):
+                 single_tol, first_k, margin, big_frac, sweeps, cubic_iter, space):
     """One point of ``solve_oscillator``: (c, K, residual, iterations, status, tail, extent). A point that would
     need more than ``k_top`` harmonics returns status HANDED_BACK with c its start at the size it needs."""
     k_in = (Fb.size - 1) // 2
@@ -164,7 +164,7 @@ def _solve_point(Fb, need, w, mu, wp, D, K_min, K_max, k_top, tol, tol_k, max_it
         n2 = 2 * K + 1
         work = sized(space, n2)
         rn, it, st = newton_point(c, _centred(Fb, K), _detuning(K, w, mu, wp, D), tol, max_iter, K >= chord_k,
-                                  (budget, contraction, single_cond), work)
+                                  (budget, contraction, single_tol), work)
         iters += it
         q = np.empty(3 * n2 - 2, np.complex128)
         full_cubic(c, work[0], work[1], work[2], q)
@@ -208,19 +208,20 @@ def _solve_point(Fb, need, w, mu, wp, D, K_min, K_max, k_top, tol, tol_k, max_it
 
 @njit(cache=True, nogil=True)
 def _solve_rows(rows, F, gain, need, w, mu, wp, D, K_min, K_max, k_top, tol, tol_k, max_iter, chord_k, budget,
-                contraction, single_cond, first_k, margin, big_frac, sweeps, cubic_iter, k_used, resid, iters, status,
+                contraction, single_tol, first_k, margin, big_frac, sweeps, cubic_iter, k_used, resid, iters, status,
                 tail, reach):
     states = List()
     space = workspace(2 * min(K_max, k_top) + 1)  # (handed back beyond k_top)
     for r in rows:
-        Fb = gain * F[r]
-        for i in range(Fb.size):  # a row with any non-finite coefficient is no input (its start fails)
+        # a row with any non-finite coefficient is no input (its start fails), nor is an empty one (no state above)
+        Fb = gain * F[r] if F[r].size else np.full(1, np.nan + 0j)
+        for i in range(Fb.size):
             if not (np.isfinite(Fb[i].real) and np.isfinite(Fb[i].imag)):
                 Fb[:] = np.nan
                 break
         c, k_used[r], resid[r], iters[r], status[r], tail[r], reach[r] = _solve_point(
             Fb, need[r], w, mu, wp[r], D[r], K_min, K_max, k_top, tol, tol_k, max_iter, chord_k, budget,
-            contraction, single_cond, first_k, margin, big_frac, sweeps, cubic_iter, space)
+            contraction, single_tol, first_k, margin, big_frac, sweeps, cubic_iter, space)
         states.append(c)
     return states
 
@@ -310,7 +311,7 @@ def solve_oscillator_compiled(F: np.ndarray | List, gain: float, need: np.ndarra
     """Every point of one oscillator through :func:`_solve_point`, the points interleaved over the cores (the
     loud points, which need the most harmonics, lie together on a grid). ``F``: the input spectra, an array
     (B, 2k+1) or rows (:func:`rows`). ``settings``: (tol, tol_k, max_iter, chord_k, budget, contraction,
-    single_cond, first_k, margin, big_frac, sweeps, cubic_iter). Returns (the states as rows, each at its own K,
+    single_tol, first_k, margin, big_frac, sweeps, cubic_iter). Returns (the states as rows, each at its own K,
     empty where no start was possible; and per point K, residual, iterations, status, tail, extent); the status
     HANDED_BACK marks the points to finish elsewhere, their row then their start at size K. Rows, not one
     array as wide as the widest point: on the distortion map that array (50 MB per oscillator) and its copies

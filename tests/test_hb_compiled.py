@@ -1,0 +1,135 @@
+"""The compiled harmonic-balance solve (``hb_point``: each point's whole adaptive solve) against the numpy path, and
+its float32 factors against float64 ones."""
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from hopfcochlea import Cochlea, Status
+from hopfcochlea.solvers import harmonic_balance as hb
+from hopfcochlea.solvers import hb_chain, hb_kernel, hb_point
+
+
+def _map_points(n_extra_nan: bool = True):
+    """Distortion-map points of the paper chain (f2 at oscillator 5, f2/f1 1.05-1.5, L1, L2 0-85 dB SPL), and
+    one point with a NaN primary."""
+    c = Cochlea.paper()
+    w2 = float(c.cf_rad_s[4])
+    r, l1, l2 = (x.ravel() for x in np.meshgrid([1.05, 1.2, 1.5], [0.0, 40.0, 70.0, 85.0], [30.0, 80.0],
+                                                  indexing="ij"))
+    f, g = (1e-4 * 10 ** (l1 / 20)).astype(complex), (1e-4 * 10 ** (l2 / 20)).astype(complex)
+    if n_extra_nan:
+        r, f, g = np.r_[r, 1.2], np.r_[f, np.nan], np.r_[g, 1e-2]
+    return c, w2 / r, w2 - w2 / r, f, g
+
+
+def _solve(c, wp, D, f, g, K_max=256, components=None):
+    return hb_chain.solve(c.cf_rad_s, c.mu, c.coupling, wp, D, f, g, 4, K_max, 1, components=components)
+
+
+@pytest.mark.parametrize("components", [None, np.array([-2, -1, 0, 1, 2, 40])], ids=["spectra", "components"])
+def test_the_compiled_solve_is_the_numpy_solve(monkeypatch, components):
+    """Every oscillator's points through the compiled solve, and through numpy: the same statuses (a NaN input is
+    non_finite, its oscillators below input_not_converged), the same states to 1e-12 of each state's largest
+    coefficient (measured 3e-15), the same contraction bounds (to their sampling of min |u|^2); and the compiled
+    path is the one taken."""
+    c, wp, D, f, g = _map_points()
+    calls = []
+    compiled = hb_point.solve_oscillator_compiled
+
+    def counted(*args):
+        calls.append(1)
+        return compiled(*args)
+
+    monkeypatch.setattr(hb_point, "solve_oscillator_compiled", counted)
+    monkeypatch.setattr(hb, "_kernel", lambda whole=False, inner=hb._kernel: counted if whole else inner(False))
+    monkeypatch.setattr(hb, "COMPILED_WORK", np.inf)
+    ref = _solve(c, wp, D, f, g, components=components)
+    assert not calls
+    monkeypatch.setattr(hb, "COMPILED_WORK", 0.0)
+    got = _solve(c, wp, D, f, g, components=components)
+    assert len(calls) == c.n
+    np.testing.assert_array_equal(got[4], ref[4])
+    assert got[4][-1, 0] == Status.NON_FINITE and np.all(got[4][-1, 1:] == Status.INPUT_NOT_CONVERGED)
+    ok = ref[4] == Status.OK
+    assert ok.sum() == (wp.size - 1) * c.n
+    width = max(got[0].shape[-1], ref[0].shape[-1]) // 2
+    a, b = (x if components is not None else hb.pad(x, width) for x in (got[0], ref[0]))
+    scale = np.abs(b).max(axis=-1)
+    assert np.max(np.abs(a - b).max(axis=-1)[ok] / scale[ok]) < 1e-12
+    # no state where there was no input: NaN at every oscillator, as on the numpy path (over each one's own width)
+    assert np.isnan(a[-1]).any(axis=-1).all() and np.isnan(b[-1]).any(axis=-1).all()
+    # min_t |u|^2 is sampled on a grid set by each state's own K, which the two paths choose differently
+    np.testing.assert_allclose(got[6][ok], ref[6][ok], rtol=1e-4)
+    assert np.all(got[5][ok] <= hb.TOL_K) and int(got[1].max()) >= 64  # loud points: many harmonics
+
+
+def test_points_beyond_the_compiled_sizes_are_finished_by_numpy(monkeypatch):
+    """With the compiled solve limited to 24 harmonics, the points needing more are handed back with their starts
+    and finished on the numpy path: the same states as numpy alone (1e-12), no status of the hand-over left."""
+    c, wp, D, f, g = _map_points(False)
+    monkeypatch.setattr(hb, "COMPILED_WORK", np.inf)
+    ref = _solve(c, wp, D, f, g)
+    monkeypatch.setattr(hb, "COMPILED_WORK", 0.0)
+    monkeypatch.setattr(hb, "COMPILED_K", 24)
+    got = _solve(c, wp, D, f, g)
+    assert int(got[1].max()) > 24 and np.all(got[4] == Status.OK)
+    width = max(got[0].shape[-1], ref[0].shape[-1]) // 2
+    a, b = hb.pad(got[0], width), hb.pad(ref[0], width)
+    assert np.max(np.abs(a - b).max(axis=-1) / np.abs(b).max(axis=-1)) < 1e-12
+
+
+def test_the_linear_misfit_and_float32_directions_on_the_map():
+    """``_linear_misfit`` (J applied through its structure) against the dense complex Newton system of
+    harmonic_balance's docstring, ``J1 = diag(a) + 2 toeplitz(P)``, ``J2 = hankel(S)`` (scipy.linalg), to 1e-12; and
+    at the solved states of loud map points (every oscillator of the paper chain, K up to 80) the float32 LU's
+    direction (scipy's sgetrf/sgetrs on the kernel's matrix) solves the Newton system to 1e-5, far inside
+    SINGLE_TOL: there the kernels keep float32 factors."""
+    c, wp, D, f, g = _map_points(False)
+    coef = _solve(c, wp, D, f, g)[0]
+    rng = np.random.default_rng(1)
+    misfits = []
+    for p in range(0, wp.size, 3):
+        for j in range(c.n):
+            K = int(hb.significant_k(coef[p, j][None], 1e-16)[0])
+            u = hb.pad(coef[p, j][None], K)[0]
+            a = hb.detuning(K, c.cf_rad_s[j], c.mu[j], wp[p : p + 1], D[p : p + 1])[0]
+            P, S, Q = (x[0] for x in hb.products(u[None], centre=True))
+            R = a * u + Q - rng.standard_normal(u.size) * 1e-3  # some residual
+            n = np.arange(2 * K + 1)
+            J1 = np.diag(a) + 2.0 * sla.toeplitz(P[2 * K :], P[2 * K :: -1])  # J1[n, m] = 2 P_{n-m}
+            J2 = sla.hankel(S[: 2 * K + 1], S[2 * K :])  # J2[n, m] = S_{n+m}
+            dc = rng.standard_normal(u.size) + 1j * rng.standard_normal(u.size)
+            dense = np.max(np.abs(J1 @ dc + J2 @ np.conj(dc) + R)) / np.max(np.abs(R))
+            assert hb_kernel._linear_misfit(a, P, S, dc, R) == pytest.approx(dense, rel=1e-12)
+            M = np.empty((n.size * 2, n.size * 2))
+            hb_kernel._build(a, P, S, M)  # column-major: M[col, row]
+            lu, piv, info = sla.lapack.sgetrf(M.T.astype(np.float32))
+            x = sla.lapack.sgetrs(lu, piv, np.r_[-R.real, -R.imag].astype(np.float32))[0].astype(float)
+            misfits.append(hb_kernel._linear_misfit(a, P, S, x[: n.size] + 1j * x[n.size :], R))
+    assert int(coef.shape[-1]) > 2 * 64 and max(misfits) < 1e-5, max(misfits)  # measured 2e-7
+
+
+def test_float32_directions_that_miss_are_taken_again_in_float64():
+    """A Newton matrix of condition 5e7 (made by hand: one a_n just off the value that makes it singular at the
+    solution): the float32 direction misses the Newton system by far more than SINGLE_TOL, so the kernel takes the
+    float64 one, and its iterates are exactly those of float64 factors alone; without the check (SINGLE_TOL
+    infinite) they are not."""
+    a = np.array([[1.0, -2.0 + (1.0 + 1e-7) * 1j, 1.0]])
+    star = np.array([[0.0, 1.0, 0.0]], complex)
+    F = a * star + hb.products(star, centre=True)[2]  # star solves it
+    start = star + np.array([[0.0, 1e-8 * (1 + 1j), 0.0]])
+    P, S, Q = (x[0] for x in hb.products(start, centre=True))
+    R = a[0] * start[0] + Q - F[0]
+    M = np.empty((6, 6))
+    hb_kernel._build(a[0], P, S, M)
+    lu, piv, _ = sla.lapack.sgetrf(M.T.astype(np.float32))
+    x = sla.lapack.sgetrs(lu, piv, np.r_[-R.real, -R.imag].astype(np.float32))[0].astype(float)
+    assert hb_kernel._linear_misfit(a[0], P, S, x[:3] + 1j * x[3:], R) > 100 * hb.SINGLE_TOL
+    rules = (hb.TOL, hb.MAX_ITER, True, hb.CHORD_BUDGET, hb.CHORD_CONTRACTION)
+    double = hb_kernel.newton_compiled(start, F, a, *rules, single_tol=0.0)
+    checked = hb_kernel.newton_compiled(start, F, a, *rules)
+    unchecked = hb_kernel.newton_compiled(start, F, a, *rules, single_tol=np.inf)
+    assert double[3][0] == Status.OK and checked[3][0] == Status.OK
+    np.testing.assert_array_equal(checked[0], double[0])
+    assert not np.array_equal(unchecked[0], double[0])
