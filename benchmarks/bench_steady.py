@@ -91,18 +91,19 @@ def reproduce_time(args: list[str], cache: str) -> float:
 
 
 def map_anatomy(c: Cochlea, lev: np.ndarray, ratios: np.ndarray) -> list[tuple[str, float, str]]:
-    """Where the 17 x 17 x 21 distortion map's time goes: its time inside the compiled Newton kernel, and the
-    floor of one LU factorisation (LAPACK dgetrf, one thread) per (point, oscillator) at the K it ends with; and
-    the kernel's first compilation in a fresh process with an empty numba cache."""
-    from scipy.linalg.lapack import dgetrf
+    """Where the 17 x 17 x 21 distortion map's time goes: its time inside the compiled per-point solves
+    (``hb_point``), and the floor of one LU factorisation (LAPACK sgetrf, float32 as the kernel's, one thread) per
+    (point, oscillator) at the K it ends with; and the compiled solves' first compilation in a fresh process with
+    an empty numba cache."""
+    from scipy.linalg.lapack import sgetrf
     from threadpoolctl import threadpool_limits
 
     from hopfcochlea.protocols.distortion import distortion
-    from hopfcochlea.solvers import hb_kernel
+    from hopfcochlea.solvers import hb_point
     from hopfcochlea.steady import solve_points
 
     spent = [0.0]
-    inner = hb_kernel.newton_compiled
+    inner = hb_point.solve_oscillator_compiled
 
     def timed(*args):
         t0 = time.perf_counter()
@@ -111,13 +112,13 @@ def map_anatomy(c: Cochlea, lev: np.ndarray, ratios: np.ndarray) -> list[tuple[s
         return out
 
     hb._kernel.cache_clear()
-    hb_kernel.newton_compiled = timed
+    hb_point.solve_oscillator_compiled = timed
     try:
         t0 = time.perf_counter()
         distortion(c, 5, ratios, lev, lev, optimal_ratio=False)
         total = time.perf_counter() - t0
     finally:
-        hb_kernel.newton_compiled = inner
+        hb_point.solve_oscillator_compiled = inner
         hb._kernel.cache_clear()
     R, L1, L2 = (x.ravel() for x in np.meshgrid(ratios, lev, lev, indexing="ij"))
     w2 = float(c.cf_rad_s[4])
@@ -128,25 +129,22 @@ def map_anatomy(c: Cochlea, lev: np.ndarray, ratios: np.ndarray) -> list[tuple[s
     with threadpool_limits(1):
         for K in np.unique(k):
             n = 2 * (2 * int(K) + 1)
-            A = np.asfortranarray(np.random.default_rng(0).random((n, n)) + n * np.eye(n))
+            A = np.asfortranarray(np.random.default_rng(0).random((n, n)) + n * np.eye(n), dtype=np.float32)
             reps = max(3, int(2e7 / n**3))
             t0 = time.perf_counter()
             for _ in range(reps):
-                dgetrf(A)
+                sgetrf(A)
             floor += np.sum(k == K) * (time.perf_counter() - t0) / reps
     with tempfile.TemporaryDirectory() as cache:
-        code = ("import time, numpy as np; from hopfcochlea.solvers import harmonic_balance;"
-                "t = time.perf_counter(); from hopfcochlea.solvers import hb_kernel as k;"  # numba and the kernel
-                "a = np.full((1, 9), -0.05 + 0.5j); f = np.zeros((1, 9), complex); f[0, 4] = 1e-3;"
-                "k.newton_compiled(np.zeros((1, 9), complex), f, a, 1e-14, 60, False, 3, 0.25);"
-                "print(time.perf_counter() - t)")
+        code = ("import time; t = time.perf_counter(); from hopfcochlea.solvers import harmonic_balance as hb;"
+                "hb._kernel(True); hb._kernel(False); print(time.perf_counter() - t)")  # numba and both kernels
         compile_s = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                                          env=dict(os.environ, NUMBA_CACHE_DIR=cache)).stdout.split()[-1])
-    return [(f"  of which in the compiled Newton kernel ({total:.3g} s this run)", spent[0],
+    return [(f"  of which in the compiled per-point solves ({total:.3g} s this run)", spent[0],
              f"{spent[0] / total:.0%}"),
-            ("  floor: one LU (dgetrf, 1 thread) per (point, oscillator) at its final K", floor,
+            ("  floor: one LU (sgetrf, 1 thread) per (point, oscillator) at its final K", floor,
              f"{k.size} solves"),
-            ("the compiled Newton kernel's first compilation (empty numba cache)", compile_s, "once per machine")]
+            ("the compiled solves' first compilation (empty numba cache)", compile_s, "once per machine")]
 
 
 def main() -> None:
