@@ -493,7 +493,7 @@ def test_the_paper_grids_compile_nothing(monkeypatch, tmp_path):
     def refuse(*args):
         raise AssertionError("compiled kernel called")
 
-    monkeypatch.setattr(hb, "_kernel", lambda: refuse)
+    monkeypatch.setattr(hb, "_kernel", lambda *args: refuse)
     res: dict = {}
     for step in reproduce.steps(Cochlea.paper(), np.arange(30.0, 101.0, 1.0), "hb"):
         if step.name not in ("schematics", "report"):

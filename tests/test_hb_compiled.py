@@ -8,6 +8,7 @@ import scipy.linalg as sla
 from hopfcochlea import Cochlea, Status
 from hopfcochlea.solvers import harmonic_balance as hb
 from hopfcochlea.solvers import hb_chain, hb_kernel, hb_point
+from hopfcochlea.solvers.cubic import cubic_root_status
 
 
 def _map_points(n_extra_nan: bool = True):
@@ -41,7 +42,6 @@ def test_the_compiled_solve_is_the_numpy_solve(monkeypatch, components):
         calls.append(1)
         return compiled(*args)
 
-    monkeypatch.setattr(hb_point, "solve_oscillator_compiled", counted)
     monkeypatch.setattr(hb, "_kernel", lambda whole=False, inner=hb._kernel: counted if whole else inner(False))
     monkeypatch.setattr(hb, "COMPILED_WORK", np.inf)
     ref = _solve(c, wp, D, f, g, components=components)
@@ -123,6 +123,7 @@ def test_float32_directions_that_miss_are_taken_again_in_float64():
     R = a[0] * start[0] + Q - F[0]
     M = np.empty((6, 6))
     hb_kernel._build(a[0], P, S, M)
+    assert np.linalg.cond(M) > 1e7
     lu, piv, _ = sla.lapack.sgetrf(M.T.astype(np.float32))
     x = sla.lapack.sgetrs(lu, piv, np.r_[-R.real, -R.imag].astype(np.float32))[0].astype(float)
     assert hb_kernel._linear_misfit(a[0], P, S, x[:3] + 1j * x[3:], R) > 100 * hb.SINGLE_TOL
@@ -133,3 +134,80 @@ def test_float32_directions_that_miss_are_taken_again_in_float64():
     assert double[3][0] == Status.OK and checked[3][0] == Status.OK
     np.testing.assert_array_equal(checked[0], double[0])
     assert not np.array_equal(unchecked[0], double[0])
+
+
+def test_the_kernel_keeps_float32_factors_where_they_serve():
+    """On loud map points (K = 64) the kernel's default keeps float32 factors: its iterates differ in the last
+    bits from those of float64 factors (so float32 was used), and the states agree to 1e-13, both ok."""
+    c = Cochlea.paper()
+    K = 64
+    w2 = c.cf_rad_s[4]
+    F = np.zeros((3, 2 * K + 1), complex)
+    F[:, K] = F[:, K + 1] = 1e-4 * 10 ** (np.array([70.0, 80.0, 90.0]) / 20)
+    a = hb.detuning(K, c.cf_rad_s[0], c.mu[0], np.full(3, w2 / 1.1), np.full(3, w2 - w2 / 1.1))
+    start, _ = hb.mean_field_guess(F, a)
+    rules = (hb.TOL, hb.MAX_ITER, True, hb.CHORD_BUDGET, hb.CHORD_CONTRACTION)
+    single = hb_kernel.newton_compiled(start, F, a, *rules)
+    double = hb_kernel.newton_compiled(start, F, a, *rules, single_tol=0.0)
+    assert np.all(single[3] == Status.OK) and np.all(double[3] == Status.OK)
+    assert not np.array_equal(single[0], double[0])
+    assert np.max(np.abs(single[0] - double[0])) < 1e-13 * np.max(np.abs(double[0]))
+
+
+def test_max_abs_is_numpys():
+    """``max_abs`` against ``numpy.max(numpy.abs(.))`` on moduli from 1e-200 to 1e200, NaN and infinite parts,
+    and the empty vector (0)."""
+    cases = [np.array([0.0, 1e-170]), np.array([1e-200, 1e-170j]), np.array([3 + 4j, -5.0]), np.array([1e200, 1j]),
+             np.array([np.inf, 1.0]), np.array([complex(np.inf, np.nan), 1.0]), np.array([complex(1.0, np.nan), 2.0]),
+             np.array([complex(np.nan, 0.0), np.inf]), np.zeros(3, complex),
+             np.random.default_rng(0).standard_normal(9)]
+    for v in cases:
+        v = v.astype(complex)
+        ref = np.max(np.abs(v))
+        got = hb_kernel.max_abs(v)
+        assert (np.isnan(got) and np.isnan(ref)) or got == ref, (v, got, ref)
+    assert hb_kernel.max_abs(np.zeros(0, complex)) == 0.0
+
+
+def test_compiled_start_is_numpys():
+    """The compiled start (cubic roots, mean-field sweeps) against the numpy one, point by point: roots to a few
+    ulps over 12 orders of magnitude of drive, starts to 1e-13 on map inputs."""
+    rng = np.random.default_rng(3)
+    p, d2, a2 = rng.uniform(0, 1, 50), rng.uniform(0, 1, 50), 10 ** rng.uniform(-12, 0, 50)
+    x, ok = cubic_root_status(p, d2, a2)
+    for i in range(50):
+        y, good = hb_point.cubic_root(p[i], d2[i], a2[i], 100)
+        assert good and ok[i] and abs(y - x[i]) <= 4e-16 * x[i]
+    c, wp, D, f, g = _map_points(False)
+    K = 12
+    F = np.zeros((wp.size, 2 * K + 1), complex)
+    F[:, K], F[:, K + 1], F[:, K - 1] = f, g, 0.3 * f * g / np.abs(g)  # a third, intermodulation-like component
+    a = hb.detuning(K, c.cf_rad_s[1], c.mu[1], wp, D)
+    for i in range(wp.size):
+        ref, good = hb.mean_field_guess(F[i : i + 1], a[i : i + 1])
+        got, ok = hb_point._mean_field(F[i], a[i], hb.BIG, hb.MEAN_FIELD_SWEEPS, 100)
+        assert ok and good[0]
+        assert np.max(np.abs(got - ref[0])) <= 1e-13 * np.max(np.abs(ref[0]))
+
+
+@pytest.mark.parametrize("case", ["uncoupled", "beyond COMPILED_K"])
+def test_compiled_edge_cases_are_numpys(monkeypatch, case):
+    """A chain with kappa = 0 (every oscillator but the first undriven: the states 0 at K_min, as on the numpy
+    path), and K_min above COMPILED_K (no point for the compiled solve: the numpy path's states): the compiled
+    dispatch gives the numpy path's statuses, sizes and states."""
+    c, wp, D, f, g = _map_points(False)
+    sel = slice(0, wp.size, 4)
+    wp, D, f, g = wp[sel], D[sel], f[sel], g[sel]
+    kappa, K_min, K_max = (0.0, 4, 256) if case == "uncoupled" else (1.0, 300, 300)
+    runs = []
+    for work in (np.inf, 0.0):
+        monkeypatch.setattr(hb, "COMPILED_WORK", work)
+        runs.append(hb_chain.solve(c.cf_rad_s, c.mu, kappa, wp, D, f, g, K_min, K_max, 0))
+    (ref, got) = runs
+    np.testing.assert_array_equal(got[4], ref[4])
+    np.testing.assert_array_equal(got[1], ref[1])
+    assert got[0].shape == ref[0].shape
+    scale = np.abs(ref[0]).max(axis=-1, keepdims=True)
+    assert np.max(np.abs(got[0] - ref[0]) / np.maximum(scale, 1e-300)) < 1e-12
+    if case == "uncoupled":
+        assert np.all(ref[0][:, 1:] == 0) and np.all(ref[1][:, 1:] == 4)

@@ -28,14 +28,14 @@ adaptive solve (start, Newton, out-of-band estimate, sizes) compiled, at exact s
 iteration in ``hb_kernel``, compiled point by point. Both compile once (cached). Memory follows the
 harmonics each oscillator needs, with the stacked matrices built in blocks of bounded size and the LU factors kept
 for chord steps bounded too (``hb_directions.FACTOR_BYTES``; only for the points still iterating; the kernels
-hold one LU per thread).
+hold one LU of each precision per thread).
 """
 
 from __future__ import annotations
 
 import warnings
 from collections.abc import Callable, Sequence
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -58,25 +58,32 @@ BLOCK_BYTES = 64 * 2**20
 #: from the truncated spectrum, falls off a little faster than the spectrum it estimates).
 EXTENT_MARGIN = 1.15
 #: The same margin in the compiled solve, which solves each point at exactly that size (no quarter-octave
-#: rounding, which adds its own margin): on the distortion map 1.04-1.08 took 5.9-6.3 core-seconds, 1.15 6.2-6.3,
-#: 1.25 6.4-6.9, 1.0 6.6-7.0 (too many sizes solved twice), three runs each.
+#: rounding, which adds its own margin): on the distortion map 1.04-1.08 took 5.9-6.3 core-seconds, 1.15 6.1-6.3,
+#: 1.25 6.4-6.9, 1.0 6.6-7.0 (too many sizes solved twice), three runs each (docs/numerics.md Sec. 3.2).
 COMPILED_MARGIN = 1.08
-#: A batch at K <= COMPILED_K goes to the compiled kernel (``hb_kernel``) when its points times the cube of the
-#: Newton matrix's size reach COMPILED_WORK: 1700 points at K = 4, one at K = 64. The paper's grids stay below it
-#: (3.6e6 at most in ``hopfcochlea reproduce``: K <= 12; tested), so their first run compiles nothing; the kernel
-#: compiles once per machine (3.6-3.9 s here, ``bench_steady.py``). Up to K = 256 its LU beat the numpy path's GMRES
-#: directions on the distortion map (2.0 s against 2.6 s at K = 128-256, one run each); above, GMRES is kept.
+#: The compiled solve takes chord steps from this K on: at every K (the numpy path's per-point overhead makes
+#: them pay only from CHORD_K on).
+COMPILED_CHORD_K = 0
+#: An oscillator whose points' LU work at their first sizes reaches COMPILED_WORK is solved point by point in
+#: compiled code (``hb_point``) up to K = COMPILED_K, and a numpy batch at K <= COMPILED_K whose points times the
+#: cube of the Newton matrix's size reach it runs its Newton iteration compiled (``hb_kernel``): 1700 points at
+#: K = 4, one at K = 64. The paper's grids stay below it (3.6e6 at most in ``hopfcochlea reproduce``: K <= 12;
+#: tested), so their first run compiles nothing; the compiled solves compile once per machine (12.3-12.7 s here,
+#: ``bench_steady.py``). Up to K = 256 the LU beat the numpy path's GMRES directions on the distortion map (2.0 s
+#: against 2.6 s at K = 128-256, one run each); above, GMRES is kept.
 COMPILED_WORK, COMPILED_K = 1e7, 256
 #: A point is first solved at no more than FIRST_K harmonics, whatever its input holds: a close start, at little
 #: cost, for the sizes above (on the distortion map a loud point's first solve at K = 224-256 took 15-19 Newton
-#: and chord steps from the mean-field start; starting at 32 the map took 7.0 s instead of 8.8 s, one run each).
+#: and chord steps from the mean-field start; starting at 32 the map took 7.0 s instead of 8.8 s, one run each,
+#: and 16 instead of 32 took 5.5-5.7 core-seconds instead of 6.0-6.1, three runs each).
 FIRST_K = 16
 #: The compiled kernels factorise in float32 (LAPACK sgetrf: 1.7 ms against 3.3 ms at K = 128, 9.7 against 18.8
 #: at K = 256, one thread) and keep a fresh direction from those factors if it solves the Newton system to
-#: SINGLE_TOL (its linear misfit ``max|J dc + R| / max|R|``, J applied exactly); else the point goes on with
-#: float64 factors. The residual, the iterates and the directions' arithmetic stay float64, so the factors'
-#: precision changes the number of steps, never the solution. (The paper chain's Newton matrices have condition
-#: numbers of 20-100; float32 directions there are good to ~1e-6.)
+#: SINGLE_TOL (its linear misfit ``max|J dc + R| / max|R|``, J applied exactly); else that solve goes on with
+#: float64 factors (each new size tries float32 again). The residual, the iterates and the directions'
+#: arithmetic stay float64, so the factors' precision changes the number of steps, never the solution. (The
+#: paper chain's Newton matrices have condition numbers of 20-100; float32 directions there miss by ~2e-7,
+#: tested.)
 SINGLE_TOL = 1e-3
 #: ``products`` goes point by point when there are at most this many points per coefficient.
 ROW_FACTOR = 8
@@ -114,7 +121,20 @@ def products(c: np.ndarray, centre: bool = False) -> tuple[np.ndarray, np.ndarra
     return P, S, (Q[:, n2 - 1 : 2 * n2 - 1] if centre else Q)
 
 
-@lru_cache(maxsize=2)
+def _settings(tol: float, tol_k: float, max_iter: int) -> tuple:
+    """The compiled solve's settings (``hb_point.solve_oscillator_compiled``)."""
+    return (tol, tol_k, max_iter, COMPILED_CHORD_K, CHORD_BUDGET, CHORD_CONTRACTION, SINGLE_TOL, FIRST_K,
+            COMPILED_MARGIN, BIG, MEAN_FIELD_SWEEPS, CUBIC_ITER)
+
+
+def _inputs(F: np.ndarray | Sequence, gain: float) -> np.ndarray:
+    """``gain * F`` as an array, a row with any non-finite coefficient all NaN (no input)."""
+    F = gain * as_array(F)
+    F[~np.isfinite(F).all(axis=1)] = np.nan
+    return F
+
+
+@cache
 def _kernel(whole: bool = False) -> Callable | None:
     """``hb_kernel.newton_compiled`` (``whole``: ``hb_point.solve_oscillator_compiled``, the whole adaptive
     solve), imported (numba) and compiled on first use by one tiny solve; None, with a warning, if this numba
@@ -124,11 +144,13 @@ def _kernel(whole: bool = False) -> Callable | None:
         a = np.full((1, 3), -0.05 + 0.5j)
         F = np.array([[0.0, 1e-3, 0.0]], complex)
         if whole:
+            from .hb_point import dense, pick
             from .hb_point import solve_oscillator_compiled as kernel
 
-            kernel(F, 1.0, np.ones(1, np.int64), 1.0, -0.05, np.ones(1), np.full(1, 0.1), 4, 8, 8,
-                   (TOL, TOL_K, MAX_ITER, 0, CHORD_BUDGET, CHORD_CONTRACTION, SINGLE_TOL, FIRST_K,
-                    COMPILED_MARGIN, BIG, MEAN_FIELD_SWEEPS, CUBIC_ITER))
+            rows = kernel(F, 1.0, np.ones(1, np.int64), 1.0, -0.05, np.ones(1), np.full(1, 0.1), 4, 8, 8,
+                          _settings(TOL, TOL_K, MAX_ITER))[0]
+            dense(rows)
+            pick(rows, np.array([0]), 4)
         else:
             from .hb_kernel import newton_compiled as kernel
 
@@ -248,23 +270,25 @@ def out_of_band(c: np.ndarray, F: np.ndarray, a_wide: np.ndarray,
     return est, np.max(outside, axis=1)
 
 
-def as_array(c: np.ndarray | Sequence) -> np.ndarray:
-    """An oscillator's states as one array (B, 2K+1) at the widest point's K: ``c`` itself, or the rows the
-    compiled solve returns (``hb_point.rows``) centred and zero-padded, NaN rows where no state."""
+def as_array(c: np.ndarray | Sequence, K_min: int = 0) -> np.ndarray:
+    """An oscillator's states as one array (B, 2K+1): ``c`` itself, or the rows the compiled solve returns
+    (``hb_point.rows``) centred and zero-padded at the widest point's K (at least ``K_min``, the width the numpy
+    path's array has), NaN rows where no state."""
     if isinstance(c, np.ndarray):
         return c
     from .hb_point import dense
 
-    return dense(c)
+    return dense(c, width(c, K_min))
 
 
-def width(c: np.ndarray | Sequence) -> int:
-    """The largest K among an oscillator's states (an array's, or the compiled solve's rows')."""
+def width(c: np.ndarray | Sequence, K_min: int = 0) -> int:
+    """The largest K among an oscillator's states (an array's, or the compiled solve's rows', at least
+    ``K_min``)."""
     if isinstance(c, np.ndarray):
         return (c.shape[-1] - 1) // 2
     from .hb_point import widest
 
-    return widest(c)
+    return max(widest(c), K_min)
 
 
 def harmonic_size(k: np.ndarray, K_min: int, K_max: int) -> np.ndarray:
@@ -281,10 +305,12 @@ def solve_oscillator(F: np.ndarray | Sequence, w: float, mu: float, wp: np.ndarr
                      K_max: int, tol: float = TOL, tol_k: float = TOL_K, max_iter: int = MAX_ITER,
                      need: np.ndarray | None = None, gain: float = 1.0) -> tuple:
     """All points of one oscillator with adaptive K: each point is first solved at the size
-    (:func:`harmonic_size`) that holds its own input's significant harmonics; while its out-of-band estimate
-    exceeds ``tol_k``, it is solved again at the size that holds the estimate's own extent above ``tol_k``
-    (at least one harmonic more, by ``EXTENT_MARGIN``), started from the estimate. The points at one size are
-    solved together, the smallest size first.
+    (:func:`harmonic_size`) that holds its own input's significant harmonics, but at no more than ``FIRST_K``;
+    while its out-of-band estimate exceeds ``tol_k``, it is solved again at the size that holds the estimate's
+    own extent above ``tol_k`` (at least one harmonic more, by ``EXTENT_MARGIN``), started from the estimate. On
+    the numpy path the points at one size are solved together, the smallest size first; when the work reaches
+    ``COMPILED_WORK``, each point runs that sequence alone in compiled code (``hb_point``, exact sizes, margin
+    ``COMPILED_MARGIN``) up to ``COMPILED_K`` harmonics, and the points needing more come back here.
 
     ``gain * F`` (F (B, 2k+1), or rows as this returns them) are the input spectra, a row with any non-finite
     coefficient no input at all; ``need``: their extents above 1e-16 of each row's largest (``significant_k``),
@@ -300,23 +326,21 @@ def solve_oscillator(F: np.ndarray | Sequence, w: float, mu: float, wp: np.ndarr
     B = len(F)
     need = significant_k(F, 1e-16) if need is None else need
     first = harmonic_size(np.minimum(need, FIRST_K), K_min, K_max)
-    whole = _kernel(True) if np.sum((4.0 * first + 2.0) ** 3) >= COMPILED_WORK else None
+    compiled = first.size and first.min() <= COMPILED_K and np.sum((4.0 * first + 2.0) ** 3) >= COMPILED_WORK
+    whole = _kernel(True) if compiled else None
     if whole is None:  # (the compiled solve scales and checks each row as it reads it)
-        F = gain * as_array(F)
-        F[~np.isfinite(F).all(axis=1)] = np.nan
+        F = _inputs(F, gain)
     queue: dict[int, list] = {}  # size -> [(points, their starts; None: a mean-field start at that size)]
     parts = []
     if whole is not None:
-        settings = (tol, tol_k, max_iter, 0, CHORD_BUDGET, CHORD_CONTRACTION, SINGLE_TOL, FIRST_K,
-                    COMPILED_MARGIN, BIG, MEAN_FIELD_SWEEPS, CUBIC_ITER)
         coef, k_used, resid, iters, status, tail, reach = whole(F, gain, need, w, mu, wp, D, K_min, K_max,
-                                                                min(K_max, COMPILED_K), settings)
+                                                                min(K_max, COMPILED_K), _settings(tol, tol_k,
+                                                                                                  max_iter))
         back = status == HANDED_BACK
         if not back.any():
             return coef, k_used, resid, iters, status, tail, reach
         coef = as_array(coef)
-        F = gain * as_array(F)
-        F[~np.isfinite(F).all(axis=1)] = np.nan
+        F = _inputs(F, gain)
         parts.append((np.flatnonzero(~back), coef[~back]))
         for K in np.unique(k_used[back]):  # beyond COMPILED_K: the numpy path's GMRES directions
             idx = np.flatnonzero(back & (k_used == K))

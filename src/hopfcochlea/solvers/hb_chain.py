@@ -79,12 +79,13 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D: np.nd
         if src < 0:
             F, upstream_ok, need = external, np.ones(B, bool), None
         else:  # (the input's extent is its source's: scale-free, and known per K solved)
-            F, upstream_ok, need = coefs[src], solved_ok[src], extents[src] if kappa != 0 else None
+            F, upstream_ok = coefs[src], solved_ok[src]
+            need = extents[src] if kappa != 0 else np.zeros(B, np.int64)  # kappa = 0: no input harmonics
         c, k, rn, it, st, tl, ext = solve_oscillator(F, cf[j], mu[j], wp, D, K_min, K_max, tol, tol_k, max_iter,
                                                      need, 1.0 if src < 0 else kappa)
         extents.append(ext)
         coefs.append(c)
-        K_reached = max(K_reached, width(c))
+        K_reached = max(K_reached, width(c, K_min))
         if picked is not None:
             comps = np.asarray(components)
             if isinstance(c, np.ndarray):
@@ -94,7 +95,7 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D: np.nd
             else:
                 from .hb_point import pick
 
-                picked[:, j] = pick(c, comps)
+                picked[:, j] = pick(c, comps, width(c, K_min))
             for i in range(j + 1):
                 if last_use.get(i, -1) <= j:
                     coefs[i] = None  # no oscillator below is fed by it
@@ -103,7 +104,7 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D: np.nd
         for name, v in (("k", k), ("resid", rn), ("iters", it), ("status", st), ("tail", tl)):
             cols[name][:, j] = v
         if stability:
-            c = as_array(c)
+            c = as_array(c, K_min)
             good = np.isfinite(c).all(axis=1)
             if stability == 1:
                 cols["floq"][good, j] = floquet_bound(c[good], cf[j], mu[j])
@@ -115,7 +116,7 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D: np.nd
         return picked, cols["k"], cols["resid"], cols["iters"], cols["status"], cols["tail"], cols["floq"]
     coef = np.zeros((B, N, 2 * K_reached + 1), dtype=complex)
     for j, c in enumerate(coefs):
-        c = as_array(c)
+        c = as_array(c, K_min)
         k = (c.shape[-1] - 1) // 2
         coef[:, j, K_reached - k : K_reached + k + 1] = c
     return coef, cols["k"], cols["resid"], cols["iters"], cols["status"], cols["tail"], cols["floq"]

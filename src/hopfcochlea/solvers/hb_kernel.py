@@ -1,18 +1,21 @@
-"""Compiled Newton on (HB) point by point, for large batches (docs/numerics.md Sec. 3.2).
+"""Compiled Newton on (HB) point by point: for large batches of the numpy path, and for each point of the
+compiled whole solve (``hb_point``) (docs/numerics.md Sec. 3.2).
 
 The same iteration as ``harmonic_balance.newton`` (exact residual by direct convolution sums, the exact Jacobian
 ``J1[n,m] = a_n delta_nm + 2 P_{n-m}``, ``J2[n,m] = S_{n+m}`` as the real system of size 2(2K+1), LU factors
-kept for chord steps from ``CHORD_K`` on while a chord step takes the residual down fourfold, backtracking,
-one polishing step, the same statuses and step budgets), but each point runs its whole iteration in compiled
-code: no per-point Python work (on the distortion map the solves at K = 16-112 took 6.9 s on the numpy path and
-3.2 s here, on two threads; docs/numerics.md Sec. 3.2). The LU is
-LAPACK's ``dgetrf`` through numba's own binding (an external symbol, so the kernel is cached like the
-time-domain ones); the triangular solves are written out (column-major, so their inner loops are contiguous).
-The rows are split over the cores, with one BLAS thread per kernel thread (``threadpoolctl``): two kernel threads
-each running a two-thread LU made the 17 x 17 x 21 distortion map 1.3x slower (16.3 s against 12.4 s, one run each).
+kept for chord steps while a chord step takes the residual down fourfold (from ``CHORD_K`` on for numpy's
+batches, at every K in ``hb_point``), backtracking, one polishing step, the same statuses and step budgets), but
+each point runs its whole iteration in compiled code: no per-point Python work. The LU is LAPACK's ``sgetrf``
+(float32), its fresh direction kept only if it solves the Newton system to ``SINGLE_TOL`` (the misfit
+``max|J dc + R| / max|R|``), else ``dgetrf`` for the rest of that solve; both through numba's own binding (an
+external symbol, so the kernels are cached like the time-domain ones). The triangular solves are written out
+(column-major, so their inner loops are contiguous). The rows are split over the cores, with one BLAS thread per
+kernel thread (``threadpoolctl``): two kernel threads each running a two-thread LU made the 17 x 17 x 21
+distortion map 1.3x slower (16.3 s against 12.4 s, one run each).
 
-The kernel compiles (numba, cached) on first use, 3.6-3.9 s; ``harmonic_balance.newton`` therefore uses it only for
-batches whose LU work reaches ``COMPILED_WORK``, and the paper's own grids stay on the numpy path.
+The kernels compile (numba, cached) on first use, with ``hb_point`` 12.3-12.7 s in all (``bench_steady.py``);
+``harmonic_balance`` therefore uses them only for work that reaches ``COMPILED_WORK``, and the paper's own grids
+stay on the numpy path.
 """
 
 from __future__ import annotations
@@ -38,7 +41,6 @@ _getrf = _LAPACK().numba_xxgetrf(types.float64)  # numba's LAPACK binding: an ex
 _getrf32 = _LAPACK().numba_xxgetrf(types.float32)
 _DOUBLE = ord("d")
 _SINGLE = ord("s")
-
 
 
 @njit(cache=True, nogil=True)
@@ -75,22 +77,31 @@ def _residual(c, a, F, P, S, Q, R):
 
 @njit(cache=True, nogil=True)
 def max_abs(v):
-    """``numpy.max(numpy.abs(v))`` (NaN if any component is not finite): the largest by squared modulus, whose
-    modulus is then taken (one ``hypot``, not one per component: they were 5 % of the distortion map's time)."""
-    best, at, finite = -1.0, 0, True
+    """``numpy.max(numpy.abs(v))`` (0 for an empty ``v``): NaN if a modulus is NaN (a NaN part, the other
+    finite), else infinite if a part is infinite, else the modulus of the largest by squared modulus (one
+    ``hypot``, not one per component: they were 5 % of the distortion map's time; the moduli themselves where the
+    squares overflow or underflow)."""
+    best, at, nan_seen, inf_seen = -1.0, 0, False, False
     for i in range(v.size):
-        m2 = v[i].real * v[i].real + v[i].imag * v[i].imag
-        finite &= np.isfinite(v[i].real) and np.isfinite(v[i].imag)
-        if m2 > best:
-            best, at = m2, i
-    if not finite:
+        re, im = v[i].real, v[i].imag
+        if np.isinf(re) or np.isinf(im):
+            inf_seen = True
+        elif np.isnan(re) or np.isnan(im):
+            nan_seen = True
+        else:
+            m2 = re * re + im * im
+            if m2 > best:
+                best, at = m2, i
+    if nan_seen:
         return np.nan
-    if best == np.inf or 0.0 < best < 1e-290:  # squares out of range: the moduli themselves
+    if inf_seen:
+        return np.inf
+    if best == np.inf or best < 1e-290:
         out = 0.0
         for i in range(v.size):
             out = max(out, abs(v[i]))
         return out
-    return abs(v[at]) if v.size else 0.0
+    return abs(v[at])
 
 
 @njit(cache=True, nogil=True)
@@ -133,15 +144,17 @@ def _build(a, P, S, LU):
 def _linear_misfit(a, P, S, dc, R):
     """``max|J dc + R| / max|R|``: how far a Newton direction is from solving the Newton system exactly, with J
     applied through its structure, ``(J dc)_n = a_n dc_n + 2 (P * dc)_n + (S * conj(dc))_n`` (direct sums, as
-    many operations as one residual)."""
+    many operations as one residual); infinite for a direction that is not finite."""
     n2 = dc.size
-    worst = 0.0
+    out = np.empty(n2, np.complex128)
     for i in range(n2):
         acc = a[i] * dc[i] + R[i]
         for m in range(n2):
             acc += 2.0 * P[i - m + n2 - 1] * dc[m] + S[i + m] * np.conj(dc[m])
-        worst = max(worst, abs(acc))
-    top = max_abs(R)
+        out[i] = acc
+    worst, top = max_abs(out), max_abs(R)
+    if not np.isfinite(worst):
+        return np.inf
     return worst / top if top > 0 else 0.0
 
 
@@ -194,8 +207,9 @@ def sized(work, n2):
 
 @njit(cache=True, nogil=True)
 def newton_point(cb, Fb, ab, tol, max_iter, chord, rules, work):
-    """One point's Newton iteration on (HB), ``cb`` iterated in place; returns (max|R|, iterations, status). On
-    return ``work``'s P holds the spectrum of |u|^2 of ``cb``'s last residual evaluation."""
+    """One point's Newton iteration on (HB), ``cb`` iterated in place, in the arrays of ``work`` (:func:`sized`);
+    ``rules``: (step budget per Newton step, chord contraction, the float32 directions' largest misfit, 0: float64
+    only). Returns (max|R|, iterations, status)."""
     P, S, Q, R, Rt, trial, dc, x, LU32, LU64, piv = work
     budget, contraction, single_tol = rules
     n2 = cb.size
@@ -204,7 +218,7 @@ def newton_point(cb, Fb, ab, tol, max_iter, chord, rules, work):
     for i in range(n2):
         scale = max(scale, abs(Fb[i]))
     status, iters, fresh_steps, held = _UNDECIDED, 0, 0, False
-    single, double_only = False, single_tol <= 0  # the precision of the factors held; float64 from now on
+    single, double_only = False, single_tol <= 0  # the precision of the factors held; float64 for this solve
     for _ in range(budget * max_iter if chord else max_iter):
         if status == _UNDECIDED and not np.isfinite(rn):
             status = NON_FINITE
@@ -222,7 +236,7 @@ def newton_point(cb, Fb, ab, tol, max_iter, chord, rules, work):
             single = not double_only and _factor32(ab, P, S, LU32, piv) == 0
             if single:
                 _direction(LU32, piv, R, x, dc)
-                if not _linear_misfit(ab, P, S, dc, R) <= single_tol:  # float32 not enough here: float64 from now
+                if not _linear_misfit(ab, P, S, dc, R) <= single_tol:  # not enough here: float64 for this solve
                     single, double_only = False, True
             if not single:
                 if _factor64(ab, P, S, LU64, piv) != 0:

@@ -24,6 +24,9 @@ from numba.typed import List
 
 from ..status import HARMONIC_LIMIT, NON_FINITE, OK
 from .coefficients import cores, threaded
+
+# (numba's cache of this module notices neither a change to these constants nor one to hb_kernel's functions: after
+# editing harmonic_balance.py or hb_kernel.py, delete __pycache__/hb_point*.nbi too; an install replaces them all)
 from .harmonic_balance import HANDED_BACK
 from .hb_kernel import _one_blas_thread, full_cubic, max_abs, newton_point, sized, workspace
 
@@ -91,7 +94,7 @@ def _detuning(K, w, mu, wp, D):
 def _size(k, K_min, K_max):
     """The size to solve at for a wanted extent ``k``: ``k`` itself within [K_min, K_max]. (The numpy path rounds
     up to quarter octaves, so that points share sizes and are solved together; alone, a point need not: on the
-    distortion map exact sizes took 6.2-6.3 core-seconds against 6.9-7.0, three runs each.)"""
+    distortion map exact sizes took 6.1-6.3 core-seconds against 6.9-7.3, docs/numerics.md Sec. 3.2.)"""
     return min(max(k, K_min), K_max)
 
 
@@ -263,12 +266,15 @@ def _dense(states, out):
 
 
 @njit(cache=True)
-def _pick(states, comps, out):
+def _pick(states, comps, K, out):
     for r in range(len(states)):
         c = states[r]
         k = (c.size - 1) // 2
         for i in range(comps.size):
-            out[r, i] = np.nan if c.size == 0 else (c[k + comps[i]] if abs(comps[i]) <= k else 0.0)
+            if c.size == 0:  # no state: NaN within K, 0 beyond (as in the array of :func:`dense` at K)
+                out[r, i] = np.nan if abs(comps[i]) <= K else 0.0
+            else:
+                out[r, i] = c[k + comps[i]] if abs(comps[i]) <= k else 0.0
 
 
 @njit(cache=True)
@@ -297,11 +303,11 @@ def dense(states: List, K: int | None = None) -> np.ndarray:
     return out
 
 
-def pick(states: List, components: np.ndarray) -> np.ndarray:
-    """Coefficients n = ``components`` of every row, (B, len(components)): zero beyond a row's K, NaN where no
-    state (as from :func:`dense`)."""
+def pick(states: List, components: np.ndarray, K: int) -> np.ndarray:
+    """Coefficients n = ``components`` of every row, (B, len(components)), as from :func:`dense` at ``K``: zero
+    beyond a row's own K, and for a row with no state NaN within K, zero beyond."""
     out = np.empty((len(states), len(components)), complex)
-    _pick(states, np.asarray(components, dtype=np.int64), out)
+    _pick(states, np.asarray(components, dtype=np.int64), int(K), out)
     return out
 
 
@@ -315,7 +321,7 @@ def solve_oscillator_compiled(F: np.ndarray | List, gain: float, need: np.ndarra
     empty where no start was possible; and per point K, residual, iterations, status, tail, extent); the status
     HANDED_BACK marks the points to finish elsewhere, their row then their start at size K. Rows, not one
     array as wide as the widest point: on the distortion map that array (50 MB per oscillator) and its copies
-    had cost 0.3 s of serial work."""
+    had taken the serial part of the map from 0.3 s to 0.7 s."""
     F = rows(F)
     need = np.ascontiguousarray(need, dtype=np.int64)
     wp, D = np.ascontiguousarray(wp, dtype=float), np.ascontiguousarray(D, dtype=float)
