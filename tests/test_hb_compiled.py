@@ -190,24 +190,34 @@ def test_compiled_start_is_numpys():
         assert np.max(np.abs(got - ref[0])) <= 1e-13 * np.max(np.abs(ref[0]))
 
 
-@pytest.mark.parametrize("case", ["uncoupled", "beyond COMPILED_K"])
+@pytest.mark.parametrize("case", ["uncoupled", "beyond COMPILED_K", "silent at resonance"])
 def test_compiled_edge_cases_are_numpys(monkeypatch, case):
     """A chain with kappa = 0 (every oscillator but the first undriven: the states 0 at K_min, as on the numpy
-    path), and K_min above COMPILED_K (no point for the compiled solve: the numpy path's states): the compiled
-    dispatch gives the numpy path's statuses, sizes and states."""
+    path); K_min above COMPILED_K (no point for the compiled solve: the numpy path's states); and no input at all
+    to oscillators with mu = 0, one harmonic exactly at CF (a_n = 0: the start divides by zero, numpy's NaN,
+    non_finite, not an exception): the compiled dispatch gives the numpy path's statuses, sizes and states."""
     c, wp, D, f, g = _map_points(False)
     sel = slice(0, wp.size, 4)
-    wp, D, f, g = wp[sel], D[sel], f[sel], g[sel]
-    kappa, K_min, K_max = (0.0, 4, 256) if case == "uncoupled" else (1.0, 300, 300)
+    cf, mu, wp, D, f, g = c.cf_rad_s, c.mu, wp[sel], D[sel], f[sel], g[sel]
+    kappa, K_min, K_max = (0.0, 4, 256) if case == "uncoupled" else (1.0, 300, 300) if case != "silent at resonance" \
+        else (1.0, 4, 64)
+    if case == "silent at resonance":
+        cf, mu = np.array([1e3, 5e2]), np.zeros(2)
+        wp, D = np.full(wp.size, 1e3), np.full(wp.size, 1e2)
+        f, g = np.zeros_like(f), np.zeros_like(g)
     runs = []
     for work in (np.inf, 0.0):
         monkeypatch.setattr(hb, "COMPILED_WORK", work)
-        runs.append(hb_chain.solve(c.cf_rad_s, c.mu, kappa, wp, D, f, g, K_min, K_max, 0))
+        runs.append(hb_chain.solve(cf, mu, kappa, wp, D, f, g, K_min, K_max, 0))
     (ref, got) = runs
     np.testing.assert_array_equal(got[4], ref[4])
     np.testing.assert_array_equal(got[1], ref[1])
     assert got[0].shape == ref[0].shape
-    scale = np.abs(ref[0]).max(axis=-1, keepdims=True)
-    assert np.max(np.abs(got[0] - ref[0]) / np.maximum(scale, 1e-300)) < 1e-12
+    np.testing.assert_array_equal(np.isnan(got[0]), np.isnan(ref[0]))
+    ok = np.isfinite(ref[0]).all(axis=-1)
+    scale = np.abs(ref[0][ok]).max(axis=-1, keepdims=True)
+    assert np.max(np.abs(got[0][ok] - ref[0][ok]) / np.maximum(scale, 1e-300), initial=0.0) < 1e-12
     if case == "uncoupled":
         assert np.all(ref[0][:, 1:] == 0) and np.all(ref[1][:, 1:] == 4)
+    if case == "silent at resonance":
+        assert np.all(ref[4][:, 0] == Status.NON_FINITE) and np.all(ref[4][:, 1] == Status.INPUT_NOT_CONVERGED)

@@ -1,4 +1,5 @@
-"""The whole adaptive harmonic-balance solve of one oscillator, compiled point by point (docs/numerics.md Sec. 3.4).
+"""The whole adaptive harmonic-balance solve of one oscillator, compiled point by point (docs/numerics.md
+Secs. 3.2, 3.4).
 
 ``harmonic_balance.solve_oscillator`` solves the points of one oscillator together, size by size, in numpy: the
 mean-field start, Newton on (HB) at the size the input needs, the out-of-band estimate
@@ -8,10 +9,12 @@ a new size that holds its extent. Here each point runs that same sequence in com
 per point), the points split over the cores. On the 17 x 17 x 21 distortion map the numpy work around the
 Newton kernel (starts, estimates, detuning, padding) had been ~2.4 s of 7.2 s (one run, timed by wrapping).
 
-Differences from the numpy path, none in the solution: a point's mean-field start stops its sweeps when its
-own total power settles (the numpy start stops when every point's has), so starts and iteration counts may
-differ slightly; the states agree to far below the tolerance (tested). A point that would need more than
-``k_top`` harmonics is handed back, with its start, for the numpy path to finish (its GMRES directions).
+Differences from the numpy path, none in the solution (the states agree to 1e-12 of each state's largest
+coefficient, tested): the sizes are exact, with the margin ``COMPILED_MARGIN``, not quarter octaves (a point
+alone shares its size with no other); chord steps are taken at every K; a point's mean-field start stops its
+sweeps when its own total power settles (the numpy start stops when every point's has); the states come back as
+rows, each at its own K (:func:`rows`), not one array as wide as the widest point. A point that would need more
+than ``k_top`` harmonics is handed back, with its start, for the numpy path to finish (its GMRES directions).
 """
 
 from __future__ import annotations
@@ -129,7 +132,8 @@ def _mean_field(F, a, big_frac, sweeps, cubic_iter):
             break
     for i in range(n2):
         if not abs(F[i]) > big_frac * top:
-            c[i] = F[i] / (a[i] + 2.0 * total)
+            q = a[i] + 2.0 * total  # 0 only at mu = 0 on resonance with no input at all: NaN, as numpy divides
+            c[i] = F[i] / q if q != 0 else complex(np.nan, np.nan)
     return c, True
 
 
