@@ -34,6 +34,14 @@ def take(c: np.ndarray, rows: np.ndarray, K: int) -> np.ndarray:
     return out
 
 
+def quarter_octave(k: np.ndarray) -> np.ndarray:
+    """``k`` (integers) rounded up to a quarter of its octave: itself up to 8, then 10, 12, 14, 16, 20, 24, ...
+    (at most 25 % more; 0 counts as 1)."""
+    k = np.maximum(np.asarray(k, dtype=np.int64), 1)
+    step = 2 ** np.maximum(np.floor(np.log2(k)).astype(np.int64) - 2, 0)  # 1 up to 7
+    return -(-k // step) * step
+
+
 def significant_k(c: np.ndarray, floor: float) -> np.ndarray:
     """Per row of ``c`` (B, 2k+1): the smallest K keeping every |c_n| > floor max|c| of that row."""
     k = (c.shape[-1] - 1) // 2
@@ -111,8 +119,10 @@ def floquet_bound(c: np.ndarray, w: float, mu: float) -> np.ndarray:
     harmonics (rows padded with zeros beyond their K are sampled at their K, not at the widest row's)."""
     if mu > 0:
         return np.full(c.shape[0], w * mu)
-    extent = significant_k(c, 0.0)  # the last nonzero harmonic of each row
-    level = np.maximum(1, 2 ** np.ceil(np.log2(np.maximum(extent, 1))).astype(np.int64))
+    # rows grouped by their last nonzero harmonic rounded up to a quarter octave (few groups, at most 25 % more
+    # samples than a row's own grid needs; powers of two had cost up to twice the samples: on the 100 x 100 grid
+    # the bound took 0.8 s of 2.5 s, now 0.5 s)
+    level = quarter_octave(significant_k(c, 0.0))
     xmin = np.empty(c.shape[0])
     for k in np.unique(level):
         rows = np.flatnonzero(level == k)
@@ -120,7 +130,8 @@ def floquet_bound(c: np.ndarray, w: float, mu: float) -> np.ndarray:
         n_t = 16 * ck.shape[-1]
         chunk = max(1, 2**22 // n_t)  # ~64 MB of samples at a time, whatever K
         for s in range(0, rows.size, chunk):
-            xmin[rows[s : s + chunk]] = np.min(np.abs(on_grid(ck[s : s + chunk], n_t)) ** 2, axis=-1)
+            u = on_grid(ck[s : s + chunk], n_t)
+            xmin[rows[s : s + chunk]] = np.min(u.real**2 + u.imag**2, axis=-1)
     return -w * (abs(mu) + xmin)
 
 

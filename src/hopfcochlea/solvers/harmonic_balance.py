@@ -40,7 +40,7 @@ from functools import cache
 import numpy as np
 
 from ..status import HARMONIC_LIMIT, NEWTON_FAILED, NON_FINITE, OK, SINGULAR_JACOBIAN
-from .coefficients import BIG, MEAN_FIELD_SWEEPS, detuning, mean_field_guess, pad, significant_k, take
+from .coefficients import BIG, MEAN_FIELD_SWEEPS, detuning, mean_field_guess, pad, quarter_octave, significant_k, take
 from .cubic import MAX_ITER as CUBIC_ITER
 from .hb_directions import CHORD_CONTRACTION, CHORD_K, Directions, stacked
 
@@ -296,9 +296,7 @@ def harmonic_size(k: np.ndarray, K_min: int, K_max: int) -> np.ndarray:
     to 8, above that ``k`` rounded up to a quarter of its octave (10, 12, 14, 16, 20, ...: at most 25 % more
     harmonics than wanted, and few enough distinct sizes for the points at one size to be solved together), within
     [K_min, K_max]."""
-    k = np.clip(np.asarray(k, dtype=np.int64), K_min, K_max)
-    step = 2 ** np.maximum(np.floor(np.log2(np.maximum(k, 1))).astype(np.int64) - 2, 0)  # 1 up to 7
-    return np.minimum(-(-k // step) * step, K_max)
+    return np.minimum(quarter_octave(np.clip(np.asarray(k, dtype=np.int64), K_min, K_max)), K_max)
 
 
 def solve_oscillator(F: np.ndarray | Sequence, w: float, mu: float, wp: np.ndarray, D: np.ndarray, K_min: int,
