@@ -13,7 +13,7 @@ external symbol, so the kernels are cached like the time-domain ones). The trian
 kernel thread (``threadpoolctl``): two kernel threads each running a two-thread LU made the 17 x 17 x 21
 distortion map 1.3x slower (16.3 s against 12.4 s, one run each).
 
-The kernels compile (numba, cached) on first use, with ``hb_point`` 12.3-12.7 s in all (``bench_steady.py``);
+The kernels compile (numba, cached) on first use, with ``hb_point`` 12.3-15.3 s in all (``bench_steady.py``);
 ``harmonic_balance`` therefore uses them only for work that reaches ``COMPILED_WORK``, and the paper's own grids
 stay on the numpy path.
 """
