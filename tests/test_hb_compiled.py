@@ -101,12 +101,12 @@ def test_the_linear_misfit_and_float32_directions_on_the_map():
             J2 = sla.hankel(S[: 2 * K + 1], S[2 * K :])  # J2[n, m] = S_{n+m}
             dc = rng.standard_normal(u.size) + 1j * rng.standard_normal(u.size)
             dense = np.max(np.abs(J1 @ dc + J2 @ np.conj(dc) + R)) / np.max(np.abs(R))
-            assert hb_kernel._linear_misfit(a, P, S, dc, R) == pytest.approx(dense, rel=1e-12)
+            assert hb_kernel._linear_misfit(a, P, S, dc, R, np.empty_like(R)) == pytest.approx(dense, rel=1e-12)
             M = np.empty((n.size * 2, n.size * 2))
             hb_kernel._build(a, P, S, M)  # column-major: M[col, row]
             lu, piv, info = sla.lapack.sgetrf(M.T.astype(np.float32))
             x = sla.lapack.sgetrs(lu, piv, np.r_[-R.real, -R.imag].astype(np.float32))[0].astype(float)
-            misfits.append(hb_kernel._linear_misfit(a, P, S, x[: n.size] + 1j * x[n.size :], R))
+            misfits.append(hb_kernel._linear_misfit(a, P, S, x[: n.size] + 1j * x[n.size :], R, np.empty_like(R)))
     assert int(coef.shape[-1]) > 2 * 64 and max(misfits) < 1e-5, max(misfits)  # measured 2e-7
 
 
@@ -126,7 +126,7 @@ def test_float32_directions_that_miss_are_taken_again_in_float64():
     assert np.linalg.cond(M) > 1e7
     lu, piv, _ = sla.lapack.sgetrf(M.T.astype(np.float32))
     x = sla.lapack.sgetrs(lu, piv, np.r_[-R.real, -R.imag].astype(np.float32))[0].astype(float)
-    assert hb_kernel._linear_misfit(a[0], P, S, x[:3] + 1j * x[3:], R) > 100 * hb.SINGLE_TOL
+    assert hb_kernel._linear_misfit(a[0], P, S, x[:3] + 1j * x[3:], R, np.empty_like(R)) > 100 * hb.SINGLE_TOL
     rules = (hb.TOL, hb.MAX_ITER, True, hb.CHORD_BUDGET, hb.CHORD_CONTRACTION)
     double = hb_kernel.newton_compiled(start, F, a, *rules, single_tol=0.0)
     checked = hb_kernel.newton_compiled(start, F, a, *rules)
@@ -167,6 +167,30 @@ def test_max_abs_is_numpys():
         got = hb_kernel.max_abs(v)
         assert (np.isnan(got) and np.isnan(ref)) or got == ref, (v, got, ref)
     assert hb_kernel.max_abs(np.zeros(0, complex)) == 0.0
+    rng = np.random.default_rng(5)  # general complex vectors: to an ulp or two (hypot's rounding, near ties)
+    for scale in (1e-160, 1e-20, 1.0, 1e20, 1e154):
+        v = scale * (rng.standard_normal(50) + 1j * rng.standard_normal(50))
+        assert hb_kernel.max_abs(v) == pytest.approx(np.max(np.abs(v)), rel=1e-15)
+
+
+def test_the_start_underflowing_at_resonance_is_numpys(monkeypatch):
+    """Inputs so small (1e-100, 1e-170) that their power underflows, at mu = 0 exactly on resonance: the compiled
+    start divides as numpy does (inf or NaN, never numba's ZeroDivisionError), with the numpy path's statuses."""
+    wp, D = np.full(1800, 1e3), np.full(1800, 1e2)
+    for amp in (1e-100, 1e-170):
+        f, g = np.full(1800, amp, complex), np.zeros(1800, complex)
+        runs = []
+        for work in (np.inf, 0.0):
+            monkeypatch.setattr(hb, "COMPILED_WORK", work)
+            runs.append(hb_chain.solve(np.array([1e3, 5e2]), np.zeros(2), 1.0, wp, D, f, g, 4, 64, 0))
+        (ref, got) = runs
+        np.testing.assert_array_equal(got[4], ref[4])  # singular_jacobian (1e-100), non_finite (1e-170), below
+        assert not np.any(ref[4] == Status.OK)
+        finite = np.isfinite(ref[0]).all(axis=-1)  # the iterate each failure kept: finite on both paths or on none
+        np.testing.assert_array_equal(np.isfinite(got[0]).all(axis=-1), finite)
+        assert np.max(np.abs(got[0][finite] - ref[0][finite]), initial=0.0) <= 1e-12 * amp
+    # the cubic's Newton step at a Cardano start that underflows to 0 divides by 0: numpy's inf, as cubic.py gives
+    assert hb_point.cubic_root(0.0, 0.0, 1e-170, 100) == tuple(x.item() for x in cubic_root_status(0.0, 0.0, 1e-170))
 
 
 def test_compiled_start_is_numpys():

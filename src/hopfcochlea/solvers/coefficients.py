@@ -120,8 +120,8 @@ def floquet_bound(c: np.ndarray, w: float, mu: float) -> np.ndarray:
     if mu > 0:
         return np.full(c.shape[0], w * mu)
     # rows grouped by their last nonzero harmonic rounded up to a quarter octave (few groups, at most 25 % more
-    # samples than a row's own grid needs; powers of two had cost up to twice the samples: on the 100 x 100 grid
-    # the bound took 0.8 s of 2.5 s, now 0.5 s)
+    # samples than a row's own grid needs; powers of two had cost up to twice the samples: on the 100 x 100 grid,
+    # in-process, the bound took 0.8 s of 2.5 s, now 0.5 s of 2.1 s, measured by hand)
     level = quarter_octave(significant_k(c, 0.0))
     xmin = np.empty(c.shape[0])
     for k in np.unique(level):

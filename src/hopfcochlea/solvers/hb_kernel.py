@@ -77,10 +77,10 @@ def _residual(c, a, F, P, S, Q, R):
 
 @njit(cache=True, nogil=True)
 def max_abs(v):
-    """``numpy.max(numpy.abs(v))`` (0 for an empty ``v``): NaN if a modulus is NaN (a NaN part, the other
-    finite), else infinite if a part is infinite, else the modulus of the largest by squared modulus (one
-    ``hypot``, not one per component: they were 5 % of the distortion map's time; the moduli themselves where the
-    squares overflow or underflow)."""
+    """``numpy.max(numpy.abs(v))`` to an ulp or two (0 for an empty ``v``): NaN if a modulus is NaN (a NaN part,
+    the other finite), else infinite if a part is infinite, else the modulus of the largest by squared modulus
+    (one ``hypot``, not one per component: they were 5 % of the distortion map's time; the moduli themselves
+    where the squares overflow or underflow)."""
     best, at, nan_seen, inf_seen = -1.0, 0, False, False
     for i in range(v.size):
         re, im = v[i].real, v[i].imag
@@ -141,12 +141,11 @@ def _build(a, P, S, LU):
 
 
 @njit(cache=True, nogil=True)
-def _linear_misfit(a, P, S, dc, R):
+def _linear_misfit(a, P, S, dc, R, out):
     """``max|J dc + R| / max|R|``: how far a Newton direction is from solving the Newton system exactly, with J
     applied through its structure, ``(J dc)_n = a_n dc_n + 2 (P * dc)_n + (S * conj(dc))_n`` (direct sums, as
-    many operations as one residual); infinite for a direction that is not finite."""
+    many operations as one residual; ``out`` holds J dc + R); infinite for a direction that is not finite."""
     n2 = dc.size
-    out = np.empty(n2, np.complex128)
     for i in range(n2):
         acc = a[i] * dc[i] + R[i]
         for m in range(n2):
@@ -236,7 +235,8 @@ def newton_point(cb, Fb, ab, tol, max_iter, chord, rules, work):
             single = not double_only and _factor32(ab, P, S, LU32, piv) == 0
             if single:
                 _direction(LU32, piv, R, x, dc)
-                if not _linear_misfit(ab, P, S, dc, R) <= single_tol:  # not enough here: float64 for this solve
+                # (Rt is free until the trials); not enough here: float64 for this solve
+                if not _linear_misfit(ab, P, S, dc, R, Rt) <= single_tol:
                     single, double_only = False, True
             if not single:
                 if _factor64(ab, P, S, LU64, piv) != 0:

@@ -34,7 +34,7 @@ from .harmonic_balance import HANDED_BACK
 from .hb_kernel import _one_blas_thread, full_cubic, max_abs, newton_point, sized, workspace
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")  # float division as numpy's: inf, NaN
 def _cardano(p, d2, a2):
     """Largest real root of x^3 + 2p x^2 + (p^2 + d2) x - a2 (as ``cubic._cardano``, one value)."""
     P = d2 - p * p / 3.0
@@ -50,7 +50,7 @@ def _cardano(p, d2, a2):
     return x - 2.0 * p / 3.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")  # float division as numpy's: inf, NaN
 def cubic_root(p, d2, a2, max_iter):
     """(x, ok): the root of x [(p + x)^2 + d2] = a2 (p, d2, a2 >= 0), Cardano's start clipped to its bounds
     and polished by Newton to a few ulps: ``cubic.cubic_root_status`` for one value."""
@@ -125,14 +125,15 @@ def _mean_field(F, a, big_frac, sweeps, cubic_iter):
             y, good = cubic_root(p, d * d, mag * mag, cubic_iter)
             if not good:
                 return c, False
-            new = F[i] / complex(p + y, d)
+            den = complex(p + y, d)  # 0 only if mag^2 underflows at mu = 0 on resonance: NaN, non_finite
+            new = F[i] / den if den != 0 else complex(np.nan, np.nan)
             total += abs(new) ** 2 - abs(c[i]) ** 2
             c[i] = new
         if abs(total - before) <= 1e-6 * max(total, 1e-300):
             break
     for i in range(n2):
         if not abs(F[i]) > big_frac * top:
-            q = a[i] + 2.0 * total  # 0 only at mu = 0 on resonance with no input at all: NaN, as numpy divides
+            q = a[i] + 2.0 * total  # 0 only at mu = 0 on resonance with no (or an underflowing) input: NaN
             c[i] = F[i] / q if q != 0 else complex(np.nan, np.nan)
     return c, True
 
