@@ -173,6 +173,7 @@ def test_max_abs_is_numpys():
         assert hb_kernel.max_abs(v) == pytest.approx(np.max(np.abs(v)), rel=1e-15)
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the numpy path's divisions by zero, on purpose
 def test_the_start_underflowing_at_resonance_is_numpys(monkeypatch):
     """Inputs so small (1e-100, 1e-170) that their power underflows, at mu = 0 exactly on resonance: the compiled
     start divides as numpy does (inf or NaN, never numba's ZeroDivisionError), with the numpy path's statuses."""
@@ -214,6 +215,7 @@ def test_compiled_start_is_numpys():
         assert np.max(np.abs(got - ref[0])) <= 1e-13 * np.max(np.abs(ref[0]))
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the numpy path's divisions by zero, on purpose
 @pytest.mark.parametrize("case", ["uncoupled", "beyond COMPILED_K", "silent at resonance"])
 def test_compiled_edge_cases_are_numpys(monkeypatch, case):
     """A chain with kappa = 0 (every oscillator but the first undriven: the states 0 at K_min, as on the numpy
