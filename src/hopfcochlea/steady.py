@@ -152,8 +152,8 @@ def steady_state(
         or is unstable; with ``strict=False`` such points are returned flagged (``status``, ``converged``).
     max_time_s : simulated-time budget per oscillator of the time domain (default 30 s; time domain only).
     min_harmonics, max_harmonics : range of K harmonic balance may use (default 4..256; it starts at
-        ``min_harmonics``, or at the input's own extent, and raises K to the extent the out-of-band estimate gives
-        until that estimate is below 1e-15 of the largest coefficient).
+        the input's own extent, but at no more than 16 harmonics (within that range), and raises K to the extent
+        the out-of-band estimate gives until that estimate is below 1e-15 of the largest coefficient).
     verify_harmonics : harmonic balance: solve every point again with twice the harmonics and report the
         largest change of any coefficient (``doubling_change``, relative to the oscillator's largest);
         points that change by more than 1e-10 get status ``verify_failed``.

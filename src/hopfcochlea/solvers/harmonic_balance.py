@@ -326,8 +326,6 @@ def solve_oscillator(F: np.ndarray | Sequence, w: float, mu: float, wp: np.ndarr
     first = harmonic_size(np.minimum(need, FIRST_K), K_min, K_max)
     compiled = first.size and first.min() <= COMPILED_K and np.sum((4.0 * first + 2.0) ** 3) >= COMPILED_WORK
     whole = _kernel(True) if compiled else None
-    if whole is None:  # (the compiled solve scales and checks each row as it reads it)
-        F = _inputs(F, gain)
     queue: dict[int, list] = {}  # size -> [(points, their starts; None: a mean-field start at that size)]
     parts = []
     if whole is not None:
@@ -345,6 +343,7 @@ def solve_oscillator(F: np.ndarray | Sequence, w: float, mu: float, wp: np.ndarr
             queue[int(K)] = [(idx, take(coef, idx, int(K)))]
         status[back] = _UNDECIDED
     else:
+        F = _inputs(F, gain)  # (the compiled solve scales and checks each row as it reads it)
         reach = np.zeros(B, dtype=np.int64)  # each solved point's own extent (the next oscillator's need)
         k_used = np.zeros(B, dtype=np.int64)
         resid, tail = np.full(B, np.inf), np.full(B, np.inf)

@@ -67,8 +67,8 @@ def _products(c, P, S, Q):
 
 @njit(cache=True, nogil=True)
 def _residual(c, a, F, P, S, Q, R):
-    """R = a c + (|u|^2 u) - F; returns max |R|, NaN if any component is not finite (as numpy's max gives), with
-    P, S, Q filled."""
+    """R = a c + (|u|^2 u) - F; returns max |R| as numpy's max of moduli gives it (:func:`max_abs`: NaN or
+    infinite where a component is), with P, S, Q filled."""
     _products(c, P, S, Q)
     for i in range(c.size):
         R[i] = a[i] * c[i] + Q[i] - F[i]

@@ -75,6 +75,12 @@ def cubic_root(p, d2, a2, max_iter):
 
 
 @njit(cache=True, nogil=True)
+def _finite(z):
+    """Both parts of the complex ``z`` finite."""
+    return np.isfinite(z.real) and np.isfinite(z.imag)
+
+
+@njit(cache=True, nogil=True)
 def _centred(v, K):
     """``coefficients.pad`` of one row: ``v`` (2k+1) re-centred to 2K + 1, truncated or zero-padded."""
     k = (v.size - 1) // 2
@@ -109,7 +115,7 @@ def _mean_field(F, a, big_frac, sweeps, cubic_iter):
     c = np.zeros(n2, np.complex128)
     top = 0.0
     for i in range(n2):
-        if not (np.isfinite(F[i].real) and np.isfinite(F[i].imag)):
+        if not _finite(F[i]):
             return c, False
         top = max(top, abs(F[i]))
     total = 0.0
@@ -162,7 +168,8 @@ def _solve_point(Fb, need, w, mu, wp, D, K_min, K_max, k_top, tol, tol_k, max_it
     need more than ``k_top`` harmonics returns status HANDED_BACK with c its start at the size it needs."""
     k_in = (Fb.size - 1) // 2
     K = _size(min(need, first_k), K_min, K_max)
-    c, ok = _mean_field(_centred(Fb, K), _detuning(K, w, mu, wp, D), big_frac, sweeps, cubic_iter)
+    Fk, ak = _centred(Fb, K), _detuning(K, w, mu, wp, D)
+    c, ok = _mean_field(Fk, ak, big_frac, sweeps, cubic_iter)
     if not ok:
         return np.empty(0, np.complex128), 0, np.inf, 0, NON_FINITE, np.inf, 0
     if K > k_top:  # (K_min above it)
@@ -171,8 +178,7 @@ def _solve_point(Fb, need, w, mu, wp, D, K_min, K_max, k_top, tol, tol_k, max_it
     while True:
         n2 = 2 * K + 1
         work = sized(space, n2)
-        rn, it, st = newton_point(c, _centred(Fb, K), _detuning(K, w, mu, wp, D), tol, max_iter, K >= chord_k,
-                                  (budget, contraction, single_tol), work)
+        rn, it, st = newton_point(c, Fk, ak, tol, max_iter, K >= chord_k, (budget, contraction, single_tol), work)
         iters += it
         q = np.empty(3 * n2 - 2, np.complex128)
         full_cubic(c, work[0], work[1], work[2], q)
@@ -206,12 +212,13 @@ def _solve_point(Fb, need, w, mu, wp, D, K_min, K_max, k_top, tol, tol_k, max_it
                 extent = max(extent, abs(i - Kq))
         nxt = _size(max(int(math.ceil(margin * extent)), K + 1), K_min, K_max)
         for i in range(2 * Kq + 1):
-            if not (np.isfinite(est[i].real) and np.isfinite(est[i].imag)):
+            if not _finite(est[i]):
                 est[i] = 0.0
         c = _centred(est, nxt)
         if nxt > k_top:
             return c, nxt, rn, iters, HANDED_BACK, np.inf, 0
         K = nxt
+        Fk, ak = _centred(Fb, K), _detuning(K, w, mu, wp, D)
 
 
 @njit(cache=True, nogil=True)
@@ -224,7 +231,7 @@ def _solve_rows(rows, F, gain, need, w, mu, wp, D, K_min, K_max, k_top, tol, tol
         # a row with any non-finite coefficient is no input (its start fails), nor is an empty one (no state above)
         Fb = gain * F[r] if F[r].size else np.full(1, np.nan + 0j)
         for i in range(Fb.size):
-            if not (np.isfinite(Fb[i].real) and np.isfinite(Fb[i].imag)):
+            if not _finite(Fb[i]):
                 Fb[:] = np.nan
                 break
         c, k_used[r], resid[r], iters[r], status[r], tail[r], reach[r] = _solve_point(
@@ -333,7 +340,8 @@ def solve_oscillator_compiled(F: np.ndarray | List, gain: float, need: np.ndarra
     B = len(F)
     k_used, iters, status, reach = (np.zeros(B, dtype=np.int64) for _ in range(4))
     resid, tail = np.full(B, np.inf), np.full(B, np.inf)
-    parts = [np.arange(s, B, step, dtype=np.int64) for step in [min(B, 8 * cores())] for s in range(step)]
+    step = min(B, 8 * cores())
+    parts = [np.arange(s, B, step, dtype=np.int64) for s in range(step)]
 
     def work(idx: np.ndarray):
         return _solve_rows(idx, F, float(gain), need, float(w), float(mu), wp, D, int(K_min), int(K_max), int(k_top),
