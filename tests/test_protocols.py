@@ -111,7 +111,13 @@ def test_low_level_tuning_curve_is_the_linear_chain():
     ds = characterize(c, 5, criterion_db=-30.0)
     gain = c.small_signal_gain(ds.freq_hz.values).gain_db.sel(oscillator=5).values
     np.testing.assert_allclose(ds.tuning_curve_db.values, -30.0 - gain, atol=1e-3)
-    assert ds.attrs["threshold_db"] == pytest.approx(-30.0 - gain.max(), abs=1e-3)
+    from scipy.optimize import minimize_scalar
+
+    k = int(np.argmax(gain))
+    peak = minimize_scalar(lambda f: -c.small_signal_gain([f]).gain_db.values[0, 4], method="bounded",
+                           bounds=(ds.freq_hz.values[k - 1], ds.freq_hz.values[k + 1]), options={"xatol": 1e-9})
+    assert ds.attrs["threshold_db"] == pytest.approx(-30.0 + peak.fun, abs=1e-6)
+    assert ds.attrs["best_freq_hz"] == pytest.approx(peak.x, rel=1e-6)
     assert ds.attrs["q10"] > 1.0
 
 

@@ -31,3 +31,17 @@ class NotConvergedError(HopfCochleaError, RuntimeError):
     def __init__(self, message: str, dataset: Any = None) -> None:
         super().__init__(message)
         self.dataset = dataset
+
+
+def reals(name: str, value: Any) -> Any:
+    """``value`` as a float array (numpy); complex numbers, text or other objects are an :class:`InputError`
+    naming ``name`` (``float()`` would raise a TypeError, or drop an imaginary part)."""
+    import numpy as np
+
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: need real numbers") from None
+    if a.dtype.kind not in "biuf":
+        raise InputError(f"{name}: need real numbers, got {a.dtype.name} values")
+    return a.astype(float)

@@ -22,10 +22,20 @@ def transfer(cf_rad_s: np.ndarray, mu: np.ndarray, coupling: float, feeds: np.nd
              freq_rad_s: ArrayLike) -> np.ndarray:
     """Complex transfer ``u_j / F`` (shape freq x oscillator) of the linearised chain."""
     w = np.atleast_1d(np.asarray(freq_rad_s, dtype=float))[:, None]
-    H = 1.0 / (1j * (w / cf_rad_s[None, :] - 1.0) - mu[None, :])
+    den = 1j * (w / cf_rad_s[None, :] - 1.0) - mu[None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # mu = 0 at CF: the gain is infinite (inf + 0j, not numpy's inf + nan j), and so downstream of it
+        H = np.where(den == 0, complex(np.inf, 0.0), 1.0 / np.where(den == 0, 1.0, den))
     out = np.empty_like(H)
     for j, src in enumerate(feeds):
-        out[:, j] = H[:, j] * (1.0 if src < 0 else coupling * out[:, src])
+        if src >= 0 and coupling == 0:
+            out[:, j] = 0.0  # no input reaches j
+            continue
+        with np.errstate(invalid="ignore"):
+            up = 1.0 if src < 0 else coupling * out[:, src]
+            v = H[:, j] * up
+        # inf times a finite complex number has nan parts in numpy: keep the modulus infinite
+        out[:, j] = np.where(np.isinf(H[:, j]) | np.isinf(up), complex(np.inf, 0.0), v)
     return out
 
 
@@ -48,7 +58,9 @@ def peak_gain(cf_rad_s: np.ndarray, mu: np.ndarray, coupling: float, feeds: np.n
 def small_signal_gain(cochlea, freq_hz: ArrayLike):
     """The exact linear transfer of ``cochlea`` to every oscillator at ``freq_hz``: a Dataset with complex
     ``transfer`` (z_j / F for a forcing F e^{i w t}, F -> 0) and ``gain_db`` (20 log10 |transfer|), dims
-    ``freq`` x ``oscillator``, coordinates ``freq_hz``, ``freq_rad_s`` and the cochlea's."""
+    ``freq`` x ``oscillator``, coordinates ``freq_hz``, ``freq_rad_s`` and the cochlea's. Where mu_j = 0 and the
+    frequency is exactly a CF the gain is infinite (``transfer`` = inf + 0j, ``gain_db`` = inf) there and
+    downstream; ``attrs["infinite_gain"]`` counts those entries."""
     import xarray as xr
 
     from .errors import InputError
@@ -66,5 +78,6 @@ def small_signal_gain(cochlea, freq_hz: ArrayLike):
          "gain_db": (dims, gain, {"long_name": "small-signal gain 20 log10 |z_j / F|", "units": DB})},
         coords={"freq_hz": ("freq", f, {"units": HZ}), "freq_rad_s": ("freq", 2 * np.pi * f, {"units": RAD_S}),
                 **{k: xr.Variable(*v) for k, v in cochlea.coords().items()}})
-    ds.attrs.update(cochlea.attrs(), method="exact linear transfer (docs/numerics.md Sec. 2.5)")
+    ds.attrs.update(cochlea.attrs(), method="exact linear transfer (docs/numerics.md Sec. 2.5)",
+                    infinite_gain=int(np.isinf(gain).sum()))
     return ds

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._version import __version__
-from .errors import InputError
+from .errors import InputError, reals
 from .linear import GAIN_WARN_DB, peak_gain
 from .units import HZ, RAD_S
 
@@ -64,19 +64,22 @@ class Cochlea:
     feeds: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        cf = np.atleast_1d(np.asarray(self.cf_rad_s, dtype=float))
+        cf = np.atleast_1d(reals("cf_rad_s", self.cf_rad_s))
         if cf.ndim != 1 or cf.size < 1:
             raise InputError("cf_rad_s: need a 1-D array of at least one CF (N >= 1)")
         if not np.all(np.isfinite(cf)) or np.any(cf <= 0):
             raise InputError("cf_rad_s: every CF must be finite and positive")
-        mu = np.asarray(self.mu, dtype=float)
+        mu = reals("mu", self.mu)
         if mu.ndim == 0:
             mu = np.full(cf.size, float(mu))
         if mu.shape != cf.shape:
             raise InputError(f"mu: need a scalar or {cf.size} values, got shape {mu.shape}")
         if not np.all(np.isfinite(mu)):
             raise InputError("mu: every value must be finite")
-        kappa = float(self.coupling)
+        kappa = reals("coupling", self.coupling)
+        if kappa.ndim != 0:
+            raise InputError(f"coupling: need one real number (the feed-forward gain kappa), got shape {kappa.shape}")
+        kappa = float(kappa)
         if not np.isfinite(kappa):
             raise InputError("coupling: must be finite")
         if cf.size > 1 and np.all(np.diff(cf) > 0):
@@ -96,7 +99,13 @@ class Cochlea:
         fe = feeds.astype(np.int64)
         fe.setflags(write=False)
         object.__setattr__(self, "feeds", fe)
-        if np.all(mu < 0):  # the linear gain is finite only below the bifurcation
+        if np.any(mu == 0) and np.all(mu <= 0):
+            at = ", ".join(str(k + 1) for k in np.flatnonzero(mu == 0)[:8]) + (", ..." if np.sum(mu == 0) > 8 else "")
+            warnings.warn(
+                f"Cochlea: mu = 0 at oscillator(s) {at}: the small-signal gain at their CF is infinite (at the "
+                "bifurcation a weak tone at CF gives |u| = |F|^(1/3)), so the chain saturates for any audible input "
+                "there", UserWarning, stacklevel=3)
+        elif np.all(mu < 0):  # the linear gain is finite only below the bifurcation
             gain, j, w = peak_gain(self.cf_rad_s, self.mu, kappa, fe)
             if gain > GAIN_WARN_DB:
                 warnings.warn(
@@ -167,6 +176,30 @@ class Cochlea:
 
         return small_signal_gain(self, freq_hz)
 
+    def path(self, oscillator: int) -> np.ndarray:
+        """0-based indices of the oscillators from the input to ``oscillator`` (1-based), in order: in a
+        feed-forward graph nothing else reaches it."""
+        keep = []
+        j = int(oscillator) - 1
+        while j >= 0:
+            keep.append(j)
+            j = int(self.feeds[j])
+        return np.array(keep[::-1], dtype=np.int64)
+
+    def ancestors(self, oscillator: int) -> tuple[Cochlea, int]:
+        """The sub-cochlea of ``oscillator`` (1-based) and the oscillators feeding it (one chain, in order) and its
+        index there. Solvers use it; results describe ``self``, never the sub-cochlea."""
+        keep = self.path(oscillator)
+        sub = Cochlea(cf_rad_s=self.cf_rad_s[keep], mu=self.mu[keep], coupling=self.coupling,
+                      feeds=np.arange(-1, keep.size - 1))
+        return sub, int(keep.size)
+
+    def require_input(self, oscillator: int, name: str = "oscillator") -> None:
+        """Raise :class:`InputError` if no input reaches ``oscillator`` (coupling 0 and a feeding oscillator)."""
+        if self.coupling == 0.0 and self.feeds[int(oscillator) - 1] >= 0:
+            raise InputError(f"{name}: oscillator {int(oscillator)} receives no input (coupling 0: only the "
+                             "oscillators driven by the input itself respond)")
+
     @property
     def n(self) -> int:
         """Number of oscillators N."""
@@ -200,17 +233,27 @@ class Cochlea:
     def __hash__(self) -> int:
         return hash((self.cf_rad_s.tobytes(), self.mu.tobytes(), self.coupling, self.feeds.tobytes()))
 
-    def attrs(self) -> dict:
-        """Model parameters as netCDF-safe attributes (per-oscillator values are in :meth:`coords`)."""
-        return {
+    def attrs(self, coords: bool = True) -> dict:
+        """Model parameters as netCDF-safe attributes. Per-oscillator values are in :meth:`coords`; a result
+        without them (``coords=False``: a summary of one place) carries ``mu``, ``cf_hz`` and ``feeds`` (1-based,
+        0 = the input) as attribute arrays instead."""
+        uniform = np.ptp(self.mu) == 0
+        chain = np.array_equal(self.feeds, np.arange(-1, self.n - 1))
+        out = {
             "model": "feed-forward Stuart-Landau chain, Ouchi & Nakao Eq. 1",
             "hopfcochlea_version": __version__,
             "n_oscillators": self.n,
-            "mu": float(self.mu[0]) if np.ptp(self.mu) == 0 else "varies along the chain (see the mu coordinate)",
+            "mu": float(self.mu[0]) if uniform else ("varies along the chain (see the mu coordinate)" if coords
+                                                     else self.mu.copy()),
             "coupling": self.coupling,
-            "topology": "one chain (feeds[j] = j - 1)" if np.array_equal(self.feeds, np.arange(-1, self.n - 1))
-            else "feed-forward graph (see the feeds coordinate)",
+            "topology": "one chain (feeds[j] = j - 1)" if chain else (
+                "feed-forward graph (see the feeds coordinate)" if coords else "feed-forward graph (see feeds)"),
         }
+        if not coords:
+            out["cf_hz"] = self.cf_hz.copy()
+            if not chain:
+                out["feeds"] = (self.feeds + 1).astype(np.int64)
+        return out
 
     def coords(self) -> dict:
         """The per-oscillator coordinates of every result: ``oscillator``, ``cf_rad_s``, ``cf_hz``, ``mu``,

@@ -216,15 +216,16 @@ def search_stability(cochlea: Cochlea) -> str:
 
 
 def solve_points(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarray, g: np.ndarray,
-                 method: str = "hb", stability: str = "bound", components: ArrayLike | None = None) -> dict:
+                 method: str = "hb", stability: str = "bound", components: ArrayLike | None = None,
+                 max_harmonics: int | None = None) -> dict:
     """Two-tone steady states at arbitrary points (1-D ``wp``, ``D = w_s - w_p``, complex ``f``, ``g``), not a
     grid: for protocols that search (root finding over level and frequency at once). The arrays of
     :func:`solve_two_tone`, per (point, oscillator); ``stability="none"`` skips the contraction bound (a search
     whose intermediate points are not reported). With ``components`` (harmonic numbers n; harmonic balance)
     ``spectrum`` holds only those, (point, oscillator, len(components)), and a large grid never holds every
-    oscillator's full spectrum at once."""
+    oscillator's full spectrum at once. ``max_harmonics``: harmonic balance's budget (default 256, at most 1024)."""
     require_quiescent(cochlea)
-    opts = _options(TwoTone(0.0, 0.0, 2.0), method, 1e-6, stability, None, None, None, False, False)
+    opts = _options(TwoTone(0.0, 0.0, 2.0), method, 1e-6, stability, None, max_harmonics, None, False, False)
     if components is not None:
         comps = np.asarray(components)
         if opts.path != "hb" or comps.ndim != 1 or comps.size == 0 or comps.dtype.kind not in "iu":

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .errors import InputError
+from .errors import InputError, reals
 from .model import Cochlea
 from .units import db_spl_to_amplitude, hz_to_rad_s
 
@@ -20,10 +20,7 @@ GRID_DIMS = ("sup_ratio", "probe_db", "sup_db")
 
 
 def _as_axis(name: str, value: ArrayLike, allow_silence: bool = False) -> np.ndarray:
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}: need numbers, got {value!r}") from None
+    a = reals(name, value)
     if a.ndim > 1:
         raise InputError(f"{name}: need a scalar or a 1-D array, got shape {a.shape}")
     if a.size == 0:
@@ -65,7 +62,8 @@ class TwoTone:
         if np.any(self.sup_ratio == 1.0):
             raise InputError("sup_ratio: must differ from 1 (equal frequencies make one tone)")
         if self.probe_rad_s is not None:
-            w = float(self.probe_rad_s)
+            w = reals("probe_rad_s", self.probe_rad_s)
+            w = float(w) if w.ndim == 0 else np.nan
             if not np.isfinite(w) or w <= 0:
                 raise InputError(f"probe_rad_s: need a finite positive frequency, got {self.probe_rad_s!r}")
             object.__setattr__(self, "probe_rad_s", w)
@@ -73,7 +71,8 @@ class TwoTone:
             raise InputError(f"probe_oscillator: need an integer >= 1, got {self.probe_oscillator!r}")
         object.__setattr__(self, "probe_oscillator", int(self.probe_oscillator))
         for name in ("probe_phase_rad", "sup_phase_rad"):
-            v = float(getattr(self, name))
+            v = reals(name, getattr(self, name))
+            v = float(v) if v.ndim == 0 else np.nan
             if not np.isfinite(v):
                 raise InputError(f"{name}: must be finite")
             object.__setattr__(self, name, v)
@@ -139,9 +138,16 @@ class Tones:
     amplitude: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        w = np.atleast_1d(np.asarray(self.freq_rad_s, dtype=float))
+        w = np.atleast_1d(reals("freq_rad_s", self.freq_rad_s))
         if w.ndim != 1 or w.size < 1:
             raise InputError("freq_rad_s: need at least one frequency")
+
+        def each(name: str, value) -> np.ndarray:  # one value for all tones, or one per tone
+            a = np.atleast_1d(reals(name, value))
+            if a.ndim != 1 or a.size not in (1, w.size):
+                raise InputError(f"{name}: need one value or one per tone ({w.size}), got shape {a.shape}")
+            return np.broadcast_to(a, w.shape).copy()
+
         if not np.all(np.isfinite(w)) or np.any(w <= 0):
             raise InputError("freq_rad_s: every frequency must be finite and positive")
         if len(np.unique(w)) != w.size:
@@ -149,16 +155,15 @@ class Tones:
         if (self.level_db is None) == (self.amplitude is None):
             raise InputError("Tones: give exactly one of level_db or amplitude")
         if self.level_db is not None:
-            lev = np.broadcast_to(np.asarray(self.level_db, dtype=float), w.shape).copy()
+            lev = each("level_db", self.level_db)
             if not np.all(np.isfinite(lev)):
                 raise InputError("level_db: every level must be finite")
             amp = np.asarray(db_spl_to_amplitude(lev), dtype=float).reshape(w.shape)
         else:
-            amp = np.broadcast_to(np.asarray(self.amplitude, dtype=float), w.shape).copy()
+            amp = each("amplitude", self.amplitude)
             if not np.all(np.isfinite(amp)) or np.any(amp < 0):
                 raise InputError("amplitude: every amplitude must be finite and >= 0")
-        ph = np.zeros_like(w) if self.phase_rad is None else np.broadcast_to(
-            np.asarray(self.phase_rad, dtype=float), w.shape).copy()
+        ph = np.zeros_like(w) if self.phase_rad is None else each("phase_rad", self.phase_rad)
         if not np.all(np.isfinite(ph)):
             raise InputError("phase_rad: every phase must be finite")
         for name, a in (("freq_rad_s", w), ("amplitude", amp), ("phase_rad", ph)):

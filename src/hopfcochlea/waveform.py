@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .errors import InputError
+from .errors import InputError, reals
 from .units import db_spl_to_amplitude
 
 
@@ -31,6 +31,14 @@ def level_scale(rms: float, db_spl: float, name: str = "at_level") -> float:
     if rms == 0.0:
         raise InputError(f"{name}: the sound is all zeros, so it cannot be calibrated to a level")
     return target / rms
+
+
+def _matching(name: str, value: ArrayLike, n: int) -> np.ndarray:
+    """One value per tone (or one for all) of ``value``; another count is an :class:`InputError`."""
+    a = np.atleast_1d(reals(name, value))
+    if a.ndim != 1 or a.size not in (1, n):
+        raise InputError(f"{name}: need one value or one per tone ({n}), got {a.size}")
+    return np.broadcast_to(a, (n,))
 
 
 def _grid(duration_s: float, sample_rate_hz: float) -> np.ndarray:
@@ -143,8 +151,12 @@ class Waveform:
         if subtype != "FLOAT" and np.max(np.abs(x)) > 1.0:
             raise InputError(f"{path!r}: the samples reach {np.max(np.abs(x)):.3g} of full scale; {kind} holds "
                              "[-1, 1] only (give a larger full_scale_db, or write WAV)")
+        fs = self.sample_rate_hz
+        if fs != int(fs) or fs < 1:  # audio files hold whole sample rates: never round one silently
+            raise InputError(f"{path!r}: audio files hold a whole number of samples per second, and the sample rate "
+                             f"is {fs!r} Hz (resample first, e.g. scipy.signal.resample_poly)")
         with atomic_path(path) as tmp:
-            sf.write(tmp, x, int(round(self.sample_rate_hz)), subtype=subtype, format="WAV" if kind == "WAVE" else kind)
+            sf.write(tmp, x, int(fs), subtype=subtype, format="WAV" if kind == "WAVE" else kind)
 
     # -- generators --------------------------------------------------------------------------------------------
     @classmethod
@@ -158,9 +170,11 @@ class Waveform:
               ramp_s: float = 0.005, phase_rad: ArrayLike | None = None) -> Waveform:
         """A sum of tones (e.g. probe + suppressor), each calibrated as :meth:`tone`."""
         t = _grid(duration_s, sample_rate_hz)
-        f = np.atleast_1d(np.asarray(freq_hz, float))
-        lev = np.broadcast_to(np.asarray(level_db, float), f.shape)
-        ph = np.zeros_like(f) if phase_rad is None else np.broadcast_to(np.asarray(phase_rad, float), f.shape)
+        f = np.atleast_1d(reals("freq_hz", freq_hz))
+        if f.ndim != 1 or f.size == 0:
+            raise InputError(f"freq_hz: need one or more frequencies, got shape {np.shape(freq_hz)}")
+        lev = _matching("level_db", level_db, f.size)
+        ph = np.zeros_like(f) if phase_rad is None else _matching("phase_rad", phase_rad, f.size)
         if not (np.all(np.isfinite(f)) and np.all(f > 0) and np.all(f < sample_rate_hz / 2)):
             raise InputError(f"freq_hz: need finite frequencies in (0, {sample_rate_hz / 2:g}) Hz (below Nyquist)")
         amp = np.array([_level("level_db", v) for v in lev])
@@ -187,6 +201,11 @@ class Waveform:
         """Gaussian noise, ``color="white"`` (flat spectrum) or ``"pink"`` (power ~ 1/f above the lowest
         frequency bin), reproducible from ``seed``, at the RMS level ``level_db``."""
         t = _grid(duration_s, sample_rate_hz)
+        if color not in ("white", "pink"):
+            raise InputError(f"color: 'white' or 'pink', got {color!r}")
+        if t.size < 2:  # a spectrum needs two samples, a level (RMS over a random draw) at least two as well
+            raise InputError(f"duration_s: noise needs at least 2 samples; {duration_s:g} s at {sample_rate_hz:g} Hz "
+                             f"gives {t.size}")
         x = np.random.default_rng(seed).standard_normal(t.size)
         if color == "pink":
             X = np.fft.rfft(x)
@@ -194,8 +213,6 @@ class Waveform:
             X[1:] /= np.sqrt(f[1:] / f[1])
             X[0] = 0.0
             x = np.fft.irfft(X, t.size)
-        elif color != "white":
-            raise InputError(f"color: 'white' or 'pink', got {color!r}")
         return cls(_ramp(x, ramp_s, sample_rate_hz), sample_rate_hz).at_level(level_db)
 
     # -- combining ---------------------------------------------------------------------------------------------
@@ -219,4 +236,4 @@ class Waveform:
 
     def _same_rate(self, other: Waveform) -> None:
         if other.sample_rate_hz != self.sample_rate_hz:
-            raise InputError(f"sample rates differ: {self.sample_rate_hz:g} Hz and {other.sample_rate_hz:g} Hz")
+            raise InputError(f"sample rates differ: {self.sample_rate_hz!r} Hz and {other.sample_rate_hz!r} Hz")

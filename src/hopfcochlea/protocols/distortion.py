@@ -9,9 +9,12 @@ Primaries ``f1 < f2``: f2 at the CF of ``f2_oscillator``, ``f1 = f2 / (f2/f1)``.
 
 The levels form an L1 x L2 grid, or follow a paradigm of L2 (``PARADIGMS``): equal levels, L1 = L2 + 10, or
 the "scissors" rule L1 = 0.4 L2 + 39 (Kummer, Janssen & Arnold 1998, J. Acoust. Soc. Am. 103:3431). Growth
-slopes are the local derivatives d(dp_db)/dL (dB/dB, amplitude convention). The f2/f1 ratio that maximises
-2f1-f2 at the f2 place is found, for each level, by golden-section search inside the grid's bracket of the
-maximum (not read off the grid).
+slopes are finite differences over the user's level grid (``numpy.gradient``: centred between neighbouring
+levels, one-sided at the ends; dB/dB, amplitude convention): secants, which equal the derivative only where
+the grid is fine (use a dense grid, or :func:`hopfcochlea.theory.fit_slope_db` over a stated range). The f2/f1
+ratio that maximises 2f1-f2 at the f2 place is found, for each level, by golden-section search between the
+neighbours of the grid's best ratio (not read off the grid; an end of the range and its neighbour where the
+grid's best is an end).
 """
 
 from __future__ import annotations
@@ -26,7 +29,6 @@ from ..model import Cochlea
 from ..status import OK, flag_attrs
 from ..steady import search_stability, solve_points
 from ..units import AMPLITUDE_UNITS, HZ, LEVEL_UNITS, amplitude_to_db_spl, db_spl_to_amplitude
-from .suppression import ancestors
 
 #: L1 as a function of L2 for the common paradigms (dB SPL).
 PARADIGMS = {"equal": (1.0, 0.0), "l1=l2+10": (1.0, 10.0), "scissors": (0.4, 39.0)}
@@ -101,6 +103,7 @@ def arguments(cochlea: Cochlea, f2_oscillator: int, f2_f1: ArrayLike, l1_db: Arr
     to anything (a folder made, a long solve)."""
     if not 1 <= int(f2_oscillator) <= cochlea.n or int(f2_oscillator) != f2_oscillator:
         raise InputError(f"f2_oscillator: need an integer in 1..{cochlea.n}, got {f2_oscillator!r}")
+    cochlea.require_input(int(f2_oscillator), "f2_oscillator")
     r = np.atleast_1d(np.asarray(f2_f1, float))
     if r.ndim != 1 or r.size == 0 or not np.all(np.isfinite(r)) or np.any(r <= 1.0):
         raise InputError("f2_f1: need finite ratios f2/f1 > 1")
@@ -145,7 +148,8 @@ def distortion(cochlea: Cochlea, f2_oscillator: int = 5, f2_f1: ArrayLike = 1.2,
     Returns a Dataset over ``f2_f1``, the level dimension(s) (``l1_db``, ``l2_db``; with a paradigm ``l2_db`` only,
     ``l1_db`` a coordinate along it), ``dp`` and ``oscillator``: complex ``dp_response``, ``dp_amplitude``,
     ``dp_db`` (20 log10 |c| / 1e-4: dB re the amplitude of a 0 dB SPL tone), the growth slopes ``slope_l1``,
-    ``slope_l2`` (dB/dB; with a paradigm ``slope_paradigm``, along it), the primaries
+    ``slope_l2`` (dB/dB; with a paradigm ``slope_paradigm``, along it; finite differences over the level grid,
+    i.e. secants between neighbouring grid levels, not derivatives), the primaries
     ``f1_amplitude``/``f2_amplitude`` and the solver ``status``.
     """
     paradigm = None if paradigm == "grid" else paradigm
@@ -182,10 +186,12 @@ def distortion(cochlea: Cochlea, f2_oscillator: int = 5, f2_f1: ArrayLike = 1.2,
          "dp_amplitude": (dims, amp, {**amp_attrs, "long_name": "|distortion product|"}),
          "dp_db": (dims, db, {"units": "dB", "long_name": "20 log10(|distortion product| / 1e-4), dB re the "
                                                           "amplitude of a 0 dB SPL tone"}),
-         **{k: (dims, v, {"units": "dB/dB", "long_name": ("local growth d(dp_db)/dL2 along the paradigm (L1 "
-                                                         "moving with L2)" if k == "slope_paradigm" else
-                                                         f"local growth d(dp_db)/d{k[-2:].upper()}, the other "
-                                                         "level fixed") + " (amplitude convention)"})
+         **{k: (dims, v, {"units": "dB/dB", "long_name": ("growth with L2 along the paradigm (L1 moving with "
+                                                         "L2)" if k == "slope_paradigm" else
+                                                         f"growth with {k[-2:].upper()}, the other level fixed")
+                          + ": finite difference of dp_db over the level grid (numpy.gradient: centred between "
+                          "the neighbouring grid levels, one-sided at the ends), a secant, not the derivative at "
+                          "the point (amplitude convention)"})
             for k, v in slopes.items()},
          "f1_amplitude": ((*dims[:-2], "oscillator"), f1, {**amp_attrs, "long_name": "|response at f1|"}),
          "f2_amplitude": ((*dims[:-2], "oscillator"), f2, {**amp_attrs, "long_name": "|response at f2|"}),
@@ -215,20 +221,27 @@ def distortion(cochlea: Cochlea, f2_oscillator: int = 5, f2_f1: ArrayLike = 1.2,
 
 def _optimal(cochlea: Cochlea, j2: int, w2: float, r: np.ndarray, ds: xr.Dataset, pl1: np.ndarray,
              pl2: np.ndarray, level_dims: tuple, level_shape: tuple) -> dict:
-    """Best f2/f1 for 2f1-f2 at the f2 place, per level point: golden section inside the grid bracket."""
+    """Best f2/f1 for 2f1-f2 at the f2 place, per level point: golden section between the neighbours of the
+    grid's best ratio (an end of the grid and its neighbour where the best ratio is an end)."""
     a = ds.dp_amplitude.sel(dp="2f1-f2").isel(oscillator=j2 - 1).values.reshape(r.size, -1)
     ok = (ds.status.isel(oscillator=j2 - 1).values == OK).reshape(r.size, -1)
     k = np.argmax(np.where(ok & np.isfinite(a), a, -np.inf), axis=0)
-    interior = (k > 0) & (k < r.size - 1)
+    # the bracket: the grid's best ratio and its neighbours; at an end of the grid the maximum may still lie
+    # between the end and its neighbour, so that interval is searched too
+    found = (ok & np.isfinite(a)).any(axis=0)
     best_r = np.full(pl1.size, np.nan)
     best_a = np.full(pl1.size, np.nan)
-    if interior.any():
-        sub, _ = ancestors(cochlea, j2)
-        i = np.flatnonzero(interior)
-        best_r[i], best_a[i] = _best_ratio(sub, w2, r[k[i] - 1], r[k[i] + 1], pl1[i], pl2[i])
+    if found.any():
+        sub, _ = cochlea.ancestors(j2)
+        i = np.flatnonzero(found)
+        lo, hi = r[np.maximum(k[i] - 1, 0)], r[np.minimum(k[i] + 1, r.size - 1)]
+        x, amp = _best_ratio(sub, w2, lo, hi, pl1[i], pl2[i])
+        # a search that ends on an end of the range found the end, not a maximum inside it
+        end = (np.log(x / r[0]) <= RATIO_TOLERANCE) | (np.log(r[-1] / x) <= RATIO_TOLERANCE)
+        best_r[i], best_a[i] = np.where(end, np.nan, x), np.where(end, np.nan, amp)
     return {"best_f2_f1": (level_dims, best_r.reshape(level_shape), {
-                "units": "1", "long_name": "f2/f1 maximising 2f1-f2 at the f2 place (NaN: the grid's largest is at "
-                          "an end of the ratio range, or the solver failed)"}),
+                "units": "1", "long_name": "f2/f1 maximising 2f1-f2 at the f2 place (NaN: the largest value of the "
+                          "ratio range is at one of its ends, or the solver failed)"}),
             "best_dp_db": (level_dims, np.asarray(amplitude_to_db_spl(best_a)).reshape(level_shape), {
                 "units": "dB", "long_name": "2f1-f2 at the f2 place at the best ratio, dB re 1e-4"})}
 

@@ -15,7 +15,7 @@ import xarray as xr
 from ..model import Cochlea
 from ..theory import fit_slope_db
 from .distortion import distortion
-from .single_tone import characterize
+from .single_tone import JUMP_OCTAVES, characterize
 from .suppression import TuningStatus, suppression_tuning
 
 RUGGERO_1997 = ("Ruggero, Rich, Recio, Narayan & Robles (1997), Basilar-membrane responses to tones at the base of "
@@ -80,15 +80,25 @@ def comparisons(p: Protocols, dp_fit_db: tuple[float, float] = (0.0, 20.0)) -> l
                            "nearly linear growth (about 1 dB/dB) well below CF", RUGGERO_1997,
                            bool(0.8 <= s_below <= 1.2), "0.8 to 1.2"))
     lev = st.level_db.values
-    low, high = float(st.best_freq_hz.sel(level_db=lev[lev <= 20].max())), float(st.best_freq_hz.sel(
-        level_db=lev[lev <= 80].max()))
+    l20, l80 = lev[lev <= 20].max(), lev[lev <= 80].max()
+    low, high = float(st.best_freq_hz.sel(level_db=l20)), float(st.best_freq_hz.sel(level_db=l80))
     shift = float(np.log2(high / low))
+    between = (st.level_db >= l20) & (st.level_db <= l80)
+    bf = st.best_freq_hz.where(between, drop=True).values
+    jumps = np.flatnonzero(np.abs(np.log2(bf[1:] / bf[:-1])) > JUMP_OCTAVES)
+    lv = st.level_db.where(between, drop=True).values
+    jump_text = "".join(f"; jumps {bf[i]:.4g} -> {bf[i + 1]:.4g} Hz at {lv[i + 1]:g} dB" for i in jumps)
     rows.append(Comparison("best-frequency shift from 20 to 80 dB SPL", shift, f"{shift:+.2f} octave "
-                           f"({low:.4g} -> {high:.4g} Hz)", "best frequency shifts to lower frequencies as the level "
-                           "rises", RUGGERO_1997, bool(shift < 0), "shift < 0"))
+                           f"({low:.4g} -> {high:.4g} Hz{jump_text})", "best frequency shifts to lower frequencies "
+                           "as the level rises", RUGGERO_1997, bool(shift < 0), "shift < 0"))
     q10 = st.attrs["q10"]
+    others = [f"{float(h):.4g} Hz ({float(d):.3g} dB)" for k, (h, d) in enumerate(zip(st.tip_hz, st.tip_db,
+                                                                                      strict=True))
+              if k != st.attrs["main_tip"]]
+    tips = f"; other tips {', '.join(others[:3])}" if others else ""
     rows.append(Comparison("Q10 of the iso-response tuning curve", q10, f"{q10:.3g} (criterion "
-                           f"{st.attrs['criterion_db']:g} dB re 1e-4)", "no single value used here", "-", None))
+                           f"{st.attrs['criterion_db']:g} dB re 1e-4, at the lowest tip, "
+                           f"{st.attrs['best_freq_hz']:.4g} Hz{tips})", "no single value used here", "-", None))
     ok = tu.status.values == int(TuningStatus.OK)
     r = tu.sup_ratio.values
     g_low = float(np.nanmedian(np.where(ok & (r < 1), tu.growth_db_per_db.values, np.nan))) if (ok & (r < 1)).any() \

@@ -4,14 +4,17 @@ exact single-tone cascade (docs/numerics.md Sec. 2.4): nothing is read off a gri
 * I/O functions at CF and one octave below, with the compression slope (dB/dB, amplitude convention) fitted over
   a stated range;
 * the iso-response tuning curve: for each frequency the tone level at which the place's response reaches
-  ``criterion_db`` (dB re the amplitude of 0 dB SPL), found by bisection on the level (the response grows
-  monotonically with it: every section's map |F| -> |u| is increasing for mu <= 0); its threshold, best
-  frequency, Q10 and Q40 (best frequency over the curve's width 10 or 40 dB above threshold, NaN where the curve
-  does not rise that far inside the frequency range);
-* best frequency and -10 dB bandwidth of the iso-level response at each level (their shift with level).
+  ``criterion_db`` (dB re the amplitude of 0 dB SPL), in closed form (the cascade run backwards: every
+  section's map |F| -> |u| is increasing for mu <= 0, so the level is unique); every tip refined by a bracketing
+  minimiser, the threshold and best frequency at the lowest, Q10 and Q40 (best frequency over the band where the
+  curve lies within 10 or 40 dB of the threshold, its edges root-found; ``summary_status`` says why one is NaN);
+* best frequency and -10 dB bandwidth of the iso-level response at each level, refined the same way, and any
+  jump of the best frequency between neighbouring levels (``best_freq_jumps``).
 """
 
 from __future__ import annotations
+
+from enum import IntEnum
 
 import numpy as np
 import xarray as xr
@@ -21,97 +24,166 @@ from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from ..model import Cochlea
-from ..solvers.single_tone import single_tone_cascade
 from ..theory import fit_slope
-from ..units import HZ, LEVEL_UNITS, db_spl_to_amplitude
+from ..units import HZ, LEVEL_UNITS
+from .iso_response import bracket, crossings, default_axis, level_db, minima, refine_minimum, response_db
+
+#: A best frequency that moves by more than this between neighbouring levels (octaves) is reported as a jump.
+JUMP_OCTAVES = 0.25
 
 
-def _response_db(cochlea: Cochlea, j: int, w: np.ndarray, level: np.ndarray) -> np.ndarray:
-    u = single_tone_cascade(cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, w, db_spl_to_amplitude(level),
-                            cochlea.feeds)
-    with np.errstate(divide="ignore"):
-        return 20.0 * np.log10(np.abs(u[..., j - 1]) / 1e-4)
+class CurveStatus(IntEnum):
+    """Why a summary of the iso-response curve is NaN (``summary_status``)."""
 
-
-def _width(f: np.ndarray, level: np.ndarray, limit: float) -> float:
-    """Width (Hz) of the frequency band where ``level(f) <= limit`` around its minimum, edges interpolated on
-    log f; NaN if the band reaches an end of the range."""
-    k = int(np.nanargmin(level))
-    lo, hi = k, k
-    while lo > 0 and level[lo - 1] <= limit:
-        lo -= 1
-    while hi < f.size - 1 and level[hi + 1] <= limit:
-        hi += 1
-    if lo == 0 or hi == f.size - 1:
-        return np.nan
-    x = np.log(f)
-    left = x[lo - 1] + (limit - level[lo - 1]) * (x[lo] - x[lo - 1]) / (level[lo] - level[lo - 1])
-    right = x[hi] + (limit - level[hi]) * (x[hi + 1] - x[hi]) / (level[hi + 1] - level[hi])
-    return float(np.exp(right) - np.exp(left))
+    OK = 0
+    #: the criterion is not reached at or below ``max_db`` at any frequency of the range.
+    NO_THRESHOLD = 1
+    #: the curve is lowest at an end of the frequency range: its tip lies outside (extend ``freq_hz``).
+    TIP_AT_END = 2
+    #: the curve does not rise that far above the threshold inside the frequency range (extend ``freq_hz``).
+    BAND_OPEN = 3
+    #: threshold + 10 (or 40) dB lies above ``max_db``.
+    ABOVE_MAX = 4
 
 
 def iso_response(cochlea: Cochlea, oscillator: int, w: np.ndarray, criterion_db: float,
                  max_db: float = 160.0) -> np.ndarray:
     """Tone level (dB SPL) at which oscillator ``oscillator`` (1-based) responds with ``criterion_db`` (dB re
-    1e-4) at each frequency ``w`` (rad/s): bisection on the level, every frequency at once (the response grows
-    monotonically with the level for mu <= 0). NaN where even ``max_db`` does not reach the criterion."""
-    lo, hi = np.full(w.size, -200.0), np.full(w.size, float(max_db))
-    reach = _response_db(cochlea, oscillator, w, hi) >= criterion_db
-    for _ in range(60):  # 360 dB / 2^60: far below rounding; stops early when every bracket is closed
-        mid = 0.5 * (lo + hi)
-        above = _response_db(cochlea, oscillator, w, mid) >= criterion_db
-        hi, lo = np.where(above, mid, hi), np.where(above, lo, mid)
-        if np.max(hi - lo) < 1e-9:
-            break
-    return np.where(reach, 0.5 * (lo + hi), np.nan)
+    1e-4) at each frequency ``w`` (rad/s), exact (the cascade run backwards, ``iso_response.level_db``). NaN
+    where the level exceeds ``max_db``."""
+    lev = level_db(cochlea, oscillator, np.asarray(w, float) / (2 * np.pi), criterion_db)
+    return np.where(lev <= max_db, lev, np.nan)
+
+
+def _tuning(cochlea: Cochlea, j: int, f: np.ndarray, criterion_db: float, max_db: float) -> dict:
+    """The curve on the grid, its refined tips, threshold, best frequency and the Q10 / Q40 bands."""
+    x = np.log(f)
+
+    def fun(t):
+        return level_db(cochlea, j, np.exp(t), criterion_db)
+
+    curve = fun(x)
+    tx, ty = minima(x, curve, fun)
+    keep = ty <= max_db
+    tx, ty = tx[keep], ty[keep]
+    out = {"curve": np.where(curve <= max_db, curve, np.nan), "tip_hz": np.exp(tx), "tip_db": ty,
+           "threshold": np.nan, "bf": np.nan, "q": {10: np.nan, 40: np.nan},
+           "band": {10: (np.nan, np.nan), 40: (np.nan, np.nan)}}
+    if not (curve <= max_db).any():
+        return {**out, "status": [CurveStatus.NO_THRESHOLD] * 3}
+    if ty.size == 0 or min(curve[0], curve[-1]) < ty.min():
+        return {**out, "status": [CurveStatus.TIP_AT_END] * 3}
+    k = int(np.argmin(ty))
+    out.update(threshold=float(ty[k]), bf=float(np.exp(tx[k])), main=k)
+    status = [CurveStatus.OK]
+    qs = [q for q in (10, 40) if out["threshold"] + q <= max_db]
+    ends = [bracket(x, curve, tx[k], out["threshold"] + q, side) for q in qs for side in (-1, 1)]
+    edges = crossings(lambda t: fun(t), *np.array(ends).reshape(-1, 2).T,
+                      np.repeat([out["threshold"] + q for q in qs], 2)).reshape(-1, 2) if qs else np.empty((0, 2))
+    for q in (10, 40):
+        if q not in qs:
+            status.append(CurveStatus.ABOVE_MAX)
+            continue
+        lo, hi = edges[qs.index(q)]
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            status.append(CurveStatus.BAND_OPEN)
+            continue
+        out["band"][q] = (float(np.exp(lo)), float(np.exp(hi)))
+        out["q"][q] = out["bf"] / (np.exp(hi) - np.exp(lo))
+        status.append(CurveStatus.OK)
+    return {**out, "status": status}
+
+
+def _iso_level(cochlea: Cochlea, j: int, f: np.ndarray, lev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Best frequency and -10 dB bandwidth of the iso-level response at every level, refined on the exact
+    cascade (NaN where the peak, or the band, reaches an end of the frequency range)."""
+    x = np.log(f)
+    resp = response_db(cochlea, j, f[None, :], lev[:, None])  # (level, freq)
+    k = np.argmax(resp, axis=1)
+    inner = np.flatnonzero((k > 0) & (k < f.size - 1))
+    bf, bw = np.full(lev.size, np.nan), np.full(lev.size, np.nan)
+    px, py = refine_minimum(lambda t, L: -response_db(cochlea, j, np.exp(t), L), x, k[inner], args=(lev[inner],))
+    bf[inner] = np.exp(px)
+    # -response within 10 dB of its lowest value (the peak): the band's edges, every level at once
+    ends = np.array([bracket(x, -resp[i], px[n], py[n] + 10.0, side) for n, i in enumerate(inner)
+                     for side in (-1, 1)]).reshape(-1, 2)
+    edges = crossings(lambda t, L: -response_db(cochlea, j, np.exp(t), L), ends[:, 0], ends[:, 1],
+                      np.repeat(py + 10.0, 2), args=(np.repeat(lev[inner], 2),)).reshape(-1, 2)
+    bw[inner] = np.exp(edges[:, 1]) - np.exp(edges[:, 0])
+    return bf, bw
+
+
+def _jumps(lev: np.ndarray, bf: np.ndarray) -> str:
+    """Where the best frequency moves by more than ``JUMP_OCTAVES`` between neighbouring levels."""
+    step = np.abs(np.log2(bf[1:] / bf[:-1]))
+    at = np.flatnonzero(step > JUMP_OCTAVES)
+    return "; ".join(f"{lev[i]:g} -> {lev[i + 1]:g} dB: {bf[i]:.5g} -> {bf[i + 1]:.5g} Hz" for i in at) or "none"
 
 
 def characterize(cochlea: Cochlea, oscillator: int, criterion_db: float = 40.0, freq_hz: ArrayLike | None = None,
                  levels_db: ArrayLike | None = None, fit_db: tuple[float, float] = (40.0, 60.0),
                  max_db: float = 160.0) -> xr.Dataset:
-    """I/O functions, iso-response tuning curve (threshold, best frequency, Q10, Q40) and the level dependence
-    of the best frequency and bandwidth, at oscillator ``oscillator`` (1-based)."""
-    if not 1 <= int(oscillator) <= cochlea.n:
-        raise InputError(f"oscillator: need 1..{cochlea.n}, got {oscillator!r}")
+    """I/O functions, the iso-response tuning curve (every tip, threshold, best frequency, Q10, Q40) and the
+    level dependence of the best frequency and bandwidth, at oscillator ``oscillator`` (1-based).
+
+    The default frequency axis runs from CF / 8 and twice the highest CF feeding the place outward until the
+    curve has risen 50 dB above its lowest point at both ends, 120 points per octave (``iso_response``); the grid
+    only brackets: tips, band edges and iso-level peaks are found on the exact cascade. Q10 and Q40 are taken at
+    the lowest tip (``best_freq_hz``) over the contiguous band where the curve lies within 10 (40) dB of it,
+    which may enclose other tips (``tip_hz``). ``summary_status`` says why a threshold, Q10 or Q40 is NaN.
+    """
+    if not 1 <= int(oscillator) <= cochlea.n or int(oscillator) != oscillator:
+        raise InputError(f"oscillator: need an integer in 1..{cochlea.n}, got {oscillator!r}")
     if not np.isfinite(criterion_db):
         raise InputError(f"criterion_db: must be finite, got {criterion_db!r}")
+    if not np.isfinite(max_db):
+        raise InputError(f"max_db: must be finite, got {max_db!r}")
     j = int(oscillator)
+    cochlea.require_input(j)
     cf = float(cochlea.cf_hz[j - 1])
-    f = np.geomspace(cf / 8, cf * 2, 481) if freq_hz is None else np.asarray(freq_hz, float)
+    f = default_axis(cochlea, j, criterion_db) if freq_hz is None else np.asarray(freq_hz, float)
     lev = np.arange(0.0, 101.0, 1.0) if levels_db is None else np.asarray(levels_db, float)
     if f.ndim != 1 or f.size < 3 or not np.all(np.isfinite(f)) or np.any(f <= 0) or np.any(np.diff(f) <= 0):
         raise InputError("freq_hz: need at least 3 increasing positive frequencies")
-    if lev.ndim != 1 or lev.size < 2 or not np.all(np.isfinite(lev)):
-        raise InputError("levels_db: need at least two finite levels")
-    w = 2 * np.pi * f
+    if lev.ndim != 1 or lev.size < 2 or not np.all(np.isfinite(lev)) or np.any(np.diff(lev) <= 0):
+        raise InputError("levels_db: need at least two finite increasing levels")
     # I/O at CF and an octave below
-    io = _response_db(cochlea, j, 2 * np.pi * np.array([cf, cf / 2])[None, :], lev[:, None])  # (level, 2)
+    io = response_db(cochlea, j, np.array([cf, cf / 2])[None, :], lev[:, None])  # (level, 2)
     slopes = [fit_slope(lev, 10 ** (io[:, k] / 20), *fit_db, "amplitude")["slope"] for k in range(2)]
-    curve = iso_response(cochlea, j, w, criterion_db, max_db)
-    k = int(np.nanargmin(curve)) if np.isfinite(curve).any() else 0
-    threshold = float(curve[k]) if np.isfinite(curve).any() else np.nan
-    bf = float(f[k])
-    q10 = bf / _width(f, curve, threshold + 10.0) if np.isfinite(threshold) else np.nan
-    q40 = bf / _width(f, curve, threshold + 40.0) if np.isfinite(threshold) else np.nan
-    # iso-level responses: best frequency and -10 dB bandwidth at every level
-    resp = _response_db(cochlea, j, w[None, :], lev[:, None])  # (level, freq)
-    bf_lev = f[np.argmax(resp, axis=1)]
-    bw_lev = np.array([_width(f, -(row - row.max()), 10.0) for row in resp])
+    tc = _tuning(cochlea, j, f, float(criterion_db), float(max_db))
+    bf_lev, bw_lev = _iso_level(cochlea, j, f, lev)
+    main = tc.get("main", -1)
+    status = np.array([int(s) for s in tc["status"]], np.int8)
     return xr.Dataset(
         {"io_db": (("level_db", "io_freq"), io, {"long_name": "response 20 log10(|u_j| / 1e-4)", "units": "dB"}),
-         "tuning_curve_db": ("freq", curve, {"long_name": f"tone level for a response of {criterion_db:g} dB re "
-                                             "1e-4 (iso-response)", "units": LEVEL_UNITS}),
-         "best_freq_hz": ("level_db", bf_lev, {"long_name": "frequency of the largest response at this level",
-                                               "units": HZ}),
+         "tuning_curve_db": ("freq", tc["curve"], {"long_name": f"tone level for a response of {criterion_db:g} dB "
+                                                   "re 1e-4 (iso-response, exact; NaN above max_db)",
+                                                   "units": LEVEL_UNITS}),
+         "tip_db": ("tip", tc["tip_db"], {"long_name": "level at a local minimum (tip) of the iso-response curve",
+                                          "units": LEVEL_UNITS}),
+         "best_freq_hz": ("level_db", bf_lev, {"long_name": "frequency of the largest response at this level "
+                                               "(NaN: at an end of the frequency range)", "units": HZ}),
          "bandwidth_10db_hz": ("level_db", bw_lev, {"long_name": "width of the response within 10 dB of its "
-                                                    "peak at this level", "units": HZ})},
+                                                    "peak at this level (NaN: the band reaches an end of the "
+                                                    "frequency range)", "units": HZ}),
+         "summary_status": ("summary", status, {
+             "long_name": "why a summary of the iso-response curve is NaN",
+             "flag_values": np.array([int(s) for s in CurveStatus], np.int8),
+             "flag_meanings": " ".join(s.name.lower() for s in CurveStatus), "units": "1"})},
         coords={"level_db": ("level_db", lev, {"units": LEVEL_UNITS}),
                 "io_freq": ("io_freq", ["cf", "octave_below"]),
                 "io_freq_hz": ("io_freq", [cf, cf / 2], {"units": HZ}),
-                "freq_hz": ("freq", f, {"units": HZ})},
-        attrs={**cochlea.attrs(), "oscillator": j, "cf_hz": cf, "criterion_db": float(criterion_db),
+                "freq_hz": ("freq", f, {"units": HZ}),
+                "tip_hz": ("tip", tc["tip_hz"], {"units": HZ, "long_name": "frequency of the tip"}),
+                "summary": ("summary", ["threshold", "q10", "q40"])},
+        attrs={**cochlea.attrs(coords=False), "oscillator": j, "cf_hz": cf, "criterion_db": float(criterion_db),
                "compression_slope_cf": slopes[0], "compression_slope_octave_below": slopes[1],
-               "slope_fit_db": list(fit_db), "threshold_db": threshold, "best_freq_hz": bf, "q10": q10, "q40": q40,
+               "slope_fit_db": list(fit_db), "threshold_db": tc["threshold"], "best_freq_hz": tc["bf"],
+               "q10": tc["q"][10], "q40": tc["q"][40], "q10_band_hz": list(tc["band"][10]),
+               "q40_band_hz": list(tc["band"][40]), "main_tip": int(main),
+               "q_taken_at": (f"the lowest tip, {tc['bf']:.6g} Hz (tip {main} of {tc['tip_hz'].size})"
+                              if main >= 0 else "none"),
+               "best_freq_jumps": _jumps(lev, bf_lev), "max_db": float(max_db),
                "convention": "amplitude (20 log10)", "protocol": "single-tone characterisation (exact cascade)"},
     )
 

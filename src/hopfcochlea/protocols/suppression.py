@@ -42,30 +42,28 @@ class TuningStatus(IntEnum):
     SOLVER_FAILED = 2
 
 
-def ancestors(cochlea: Cochlea, oscillator: int) -> tuple[Cochlea, int]:
-    """The sub-cochlea of ``oscillator`` (1-based) and the oscillators feeding it, in order, and its index there:
-    in a feed-forward chain nothing else reaches it."""
-    keep = []
-    j = oscillator - 1
-    while j >= 0:
-        keep.append(j)
-        j = int(cochlea.feeds[j])
-    keep = keep[::-1]
-    feeds = np.arange(-1, len(keep) - 1)  # a single path: each kept oscillator feeds the next
-    sub = Cochlea(cf_rad_s=cochlea.cf_rad_s[keep], mu=cochlea.mu[keep], coupling=cochlea.coupling, feeds=feeds)
-    return sub, len(keep)
+#: Harmonic budget of the retry where 256 harmonics do not suffice (loud, nearly equal tones).
+RETRY_HARMONICS = 1024
 
 
 def _suppression(cochlea: Cochlea, wp: float, f: complex, j: int, alone: float, ratio: np.ndarray,
                  level: np.ndarray, factor: float) -> tuple[np.ndarray, np.ndarray]:
     """S and solver success at the (ratio, level) pairs (equal 1-D arrays): one harmonic-balance batch of the
-    probe component only; the stability bound only where mu = 0 somewhere (``search_stability``)."""
-    out = solve_points(cochlea, np.full(ratio.size, wp), (ratio - 1.0) * wp, np.full(ratio.size, f, complex),
-                       np.asarray(db_spl_to_amplitude(level), complex).reshape(ratio.shape),
-                       stability=search_stability(cochlea), components=[0])
-    a = np.abs(out["spectrum"][:, j - 1, 0])
+    probe component only; the stability bound only where mu = 0 somewhere (``search_stability``). Points that
+    fail at the default 256 harmonics are solved again with ``RETRY_HARMONICS``."""
+    def solve(idx: np.ndarray, k_max: int | None) -> tuple[np.ndarray, np.ndarray]:
+        out = solve_points(cochlea, np.full(idx.size, wp), (ratio[idx] - 1.0) * wp, np.full(idx.size, f, complex),
+                           np.asarray(db_spl_to_amplitude(level[idx]), complex).reshape(idx.shape),
+                           stability=search_stability(cochlea), components=[0], max_harmonics=k_max)
+        return np.abs(out["spectrum"][:, j - 1, 0]), out["status"][:, j - 1] == OK
+
+    ratio, level = np.asarray(ratio, float).ravel(), np.broadcast_to(np.asarray(level, float), ratio.shape).ravel()
+    a, ok = solve(np.arange(ratio.size), None)
+    bad = np.flatnonzero(~ok)
+    if bad.size:
+        a[bad], ok[bad] = solve(bad, RETRY_HARMONICS)
     with np.errstate(divide="ignore"):
-        return factor * np.log10(a / alone), out["status"][:, j - 1] == OK
+        return factor * np.log10(a / alone), ok
 
 
 #: The lowest suppressor level the threshold search starts from (dB SPL).
@@ -73,7 +71,8 @@ MIN_DB = -20.0
 
 
 def arguments(cochlea: Cochlea, probe_db: float, probe_oscillator: int, criterion_db: float,
-              sup_ratio: ArrayLike | None, max_db: float, min_db: float = MIN_DB) -> np.ndarray:
+              sup_ratio: ArrayLike | None, max_db: float, min_db: float = MIN_DB, scan_step_db: float = 5.0,
+              growth_span_db: float = 10.0) -> np.ndarray:
     """``suppression_tuning``'s arguments checked (an ``InputError`` naming the argument); returns the ratios.
     Callers check with it before they commit to anything (a folder made, a long solve)."""
     if sup_ratio is None:  # 0.1..10 in 101 log steps, without the middle one (r = 1 is the probe itself)
@@ -91,8 +90,14 @@ def arguments(cochlea: Cochlea, probe_db: float, probe_oscillator: int, criterio
     if not (np.isfinite(max_db) and max_db > min_db):
         raise InputError(f"max_db: need a finite level above the lowest one searched ({min_db:g} dB SPL), "
                          f"got {max_db!r}")
-    if not 1 <= int(probe_oscillator) <= cochlea.n:
-        raise InputError(f"probe_oscillator: need 1..{cochlea.n}, got {probe_oscillator!r}")
+    if not (np.isfinite(scan_step_db) and 0 < scan_step_db <= max_db - min_db):
+        raise InputError(f"scan_step_db: need a positive step no wider than the range searched "
+                         f"({min_db:g} to {max_db:g} dB SPL), got {scan_step_db!r}")
+    if not (np.isfinite(growth_span_db) and growth_span_db > 0):
+        raise InputError(f"growth_span_db: need a positive span (dB), got {growth_span_db!r}")
+    if not 1 <= int(probe_oscillator) <= cochlea.n or int(probe_oscillator) != probe_oscillator:
+        raise InputError(f"probe_oscillator: need an integer in 1..{cochlea.n}, got {probe_oscillator!r}")
+    cochlea.require_input(int(probe_oscillator), "probe_oscillator")
     return r
 
 
@@ -106,11 +111,13 @@ def suppression_tuning(cochlea: Cochlea, probe_db: float = 30.0, probe_oscillato
     ``sup_hz``/``sup_rad_s``; the probe at the CF of ``probe_oscillator``. Default ratios: 0.1..10 in 101 log
     steps without r = 1 (the probe's own frequency).
     """
-    r = arguments(cochlea, probe_db, probe_oscillator, criterion_db, sup_ratio, max_db, min_db)
+    r = arguments(cochlea, probe_db, probe_oscillator, criterion_db, sup_ratio, max_db, min_db, scan_step_db,
+                  growth_span_db)
     factor = db_factor(convention)
     wp = float(cochlea.cf_rad_s[int(probe_oscillator) - 1])
     # the probe place depends only on the oscillators that feed it: solve those alone
-    cochlea, j = ancestors(cochlea, int(probe_oscillator))
+    user, j_user = cochlea, int(probe_oscillator)
+    cochlea, j = cochlea.ancestors(j_user)
     stim = TwoTone(probe_db, 0.0, 2.0, probe_rad_s=wp)
     f = complex(db_spl_to_amplitude(probe_db))
     alone = float(np.abs(probe_alone(cochlea, stim, wp))[j - 1])
@@ -123,40 +130,54 @@ def suppression_tuning(cochlea: Cochlea, probe_db: float = 30.0, probe_oscillato
     status = np.full(r.size, int(TuningStatus.NO_THRESHOLD))
     first = np.argmax(reached, axis=1)
     has = reached.any(axis=1)
-    failed = ~ok[np.arange(r.size), np.where(has, first, grid.size - 1)] | ~ok.all(axis=1) & ~has
-    lo = np.where(has & (first > 0), grid[np.maximum(first - 1, 0)], grid[0])
+    # the bracket's lower end is the last level below the first reached one at which the solver converged: a
+    # point that failed (loud, nearly equal tones) is stepped around, not allowed to sink the threshold
+    rows = np.arange(r.size)
+    below = ok & (np.arange(grid.size)[None, :] < first[:, None])
+    last = np.where(below.any(axis=1), grid.size - 1 - np.argmax(below[:, ::-1], axis=1), -1)
+    # with no level reached, a failed scan point may hide the threshold: say so rather than "none"
+    failed = ~has & ~ok.all(axis=1) | has & (last < 0) & (first > 0)
+    closed = has & (last >= 0)  # a bracket to search; has & last < 0: reached at the scan's first good level
+    lo = np.where(closed, grid[np.maximum(last, 0)], grid[0])
     hi = np.where(has, grid[first], np.nan)
     # 2. inside the first bracket: regula falsi with the Illinois modification, every ratio at once (S is smooth
     # in the level, so this converges superlinearly), then the bracket is closed to TOLERANCE_DB
-    rows = np.arange(r.size)
-    f_lo = np.where(has & (first > 0), S[rows, np.maximum(first - 1, 0)] + criterion_db, np.nan)
+    f_lo = np.where(closed, S[rows, np.maximum(last, 0)] + criterion_db, np.nan)
     f_hi = np.where(has, S[rows, first] + criterion_db, np.nan)
     side = np.zeros(r.size, dtype=int)
     x_prev = np.full(r.size, np.nan)
     estimate = np.where(has, grid[first], np.nan)
-    live = np.flatnonzero(has & (first > 0))
-    for _ in range(60):
+    misses = np.zeros(r.size, dtype=int)
+    live = np.flatnonzero(closed)
+    for _ in range(80):
         if live.size == 0:
             break
         x = hi[live] - f_hi[live] * (hi[live] - lo[live]) / (f_hi[live] - f_lo[live])
         x = np.where(np.isfinite(x) & (x > lo[live]) & (x < hi[live]), x, 0.5 * (lo[live] + hi[live]))
+        # a level at which the solver failed before is stepped around: a fraction of the bracket aside
+        aside = np.array([0.0, 0.3, 0.7, 0.15, 0.85])[np.minimum(misses[live], 4)]
+        x = np.where(misses[live] > 0, lo[live] + (hi[live] - lo[live]) * aside, x)
         sv, good = _suppression(cochlea, wp, f, j, alone, r[live], x, factor)
-        failed[live[~good]] = True
+        misses[live[~good]] += 1
+        misses[live[good]] = 0
+        failed[live[misses[live] > 4]] = True  # five levels of this bracket failed: give up
         fv = sv + criterion_db
         below = (fv <= 0) & good
-        b, a = live[below], live[~below]
+        above = (fv > 0) & good
+        b, a = live[below], live[above]
         hi[b], f_hi[b] = x[below], fv[below]
         f_lo[b[side[b] == -1]] *= 0.5  # Illinois: the end that stays is halved, so both ends converge
         side[b] = -1
-        lo[a], f_lo[a] = x[~below], fv[~below]
+        lo[a], f_lo[a] = x[above], fv[above]
         f_hi[a[side[a] == 1]] *= 0.5
         side[a] = 1
-        estimate[live] = x
+        estimate[live[good]] = x[good]
         # converged: the bracket within the tolerance, or superlinear steps far below it
-        done = ((hi[live] - lo[live]) <= TOLERANCE_DB) | (np.abs(x - x_prev[live]) < 0.05 * TOLERANCE_DB)
-        x_prev[live] = x
-        live = live[~done]
-    threshold = np.where(has, np.where(first > 0, estimate, grid[0]), np.nan)
+        done = good & (((hi[live] - lo[live]) <= TOLERANCE_DB) | (np.abs(x - x_prev[live]) < 0.05 * TOLERANCE_DB))
+        x_prev[live[good]] = x[good]
+        live = live[~done & ~failed[live]]
+    failed[live] = True  # not converged within the iterations
+    threshold = np.where(has, np.where(closed, estimate, grid[first]), np.nan)
     status[has] = int(TuningStatus.OK)
     status[failed] = int(TuningStatus.SOLVER_FAILED)
     threshold[failed] = np.nan
@@ -188,7 +209,8 @@ def suppression_tuning(cochlea: Cochlea, probe_db: float = 30.0, probe_oscillato
                 "sup_hz": ("sup_ratio", r * wp / (2 * np.pi), {"units": HZ}),
                 "sup_rad_s": ("sup_ratio", r * wp, {"units": RAD_S}),
                 "scan_db": ("scan_db", grid, {"units": LEVEL_UNITS, "long_name": "scan levels"})},
-        attrs={**cochlea.attrs(), "probe_db": float(probe_db), "probe_oscillator": j, "probe_hz": wp / (2 * np.pi),
+        attrs={**user.attrs(coords=False), "probe_db": float(probe_db), "probe_oscillator": j_user,
+               "probe_hz": wp / (2 * np.pi),
                "criterion_db": float(criterion_db), "convention": convention, "max_db": float(max_db),
                "tolerance_db": TOLERANCE_DB, "protocol": "two-tone suppression tuning curve"},
     )

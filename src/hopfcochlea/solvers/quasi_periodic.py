@@ -70,7 +70,7 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, freq_rad_s: np.ndarray, 
     cur = np.full((w.size, N), np.nan + 0j)
     steps = 0
     bound = np.full(N, np.nan)
-    while t < max_time_s:
+    while t + n_win * h <= max_time_s:  # whole windows within the budget: the budget is a budget
         rec = np.empty((n_win // every, N), dtype=complex)
         t0 = t
         t = integrate_chain(u, cf, mu, kappa, feeds, w_ref, amp, nu, t0, h, n_win, every, rec)

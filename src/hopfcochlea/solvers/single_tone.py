@@ -39,3 +39,26 @@ def single_tone_cascade(
         x = cubic_root(-mu[j], detuning * detuning, np.abs(forcing) ** 2)
         out[..., j] = forcing / ((x - mu[j]) + 1j * detuning)
     return out
+
+
+def single_tone_inverse(cf_rad_s: np.ndarray, mu: np.ndarray, coupling: float, feeds: np.ndarray, oscillator: int,
+                        freq_rad_s: np.ndarray, response: np.ndarray) -> np.ndarray:
+    """Input amplitude ``|a|`` for which oscillator ``oscillator`` (1-based) responds with ``|u_j| = response``
+    at ``freq_rad_s`` (broadcast): the cascade run backwards, in closed form. From the first line of the module's
+    equation, ``|F_k| = |u_k| sqrt((|u_k|^2 - mu_k)^2 + d_k^2)`` and ``|u_{feeds[k]}| = |F_k| / |kappa|``, along
+    the path from ``oscillator`` back to the input. For mu <= 0 the forward map is increasing, so this is the
+    unique level (docs/numerics.md Sec. 2.4); exact to rounding, nothing iterated. ``inf`` where kappa = 0
+    separates the place from the input."""
+    cf = np.asarray(cf_rad_s, dtype=float)
+    mu = np.asarray(mu, dtype=float)
+    w, r = np.broadcast_arrays(np.asarray(freq_rad_s, dtype=float), np.asarray(response, dtype=float))
+    r = r.astype(float)
+    k = int(oscillator) - 1
+    with np.errstate(divide="ignore", over="ignore"):
+        while True:
+            d = w / cf[k] - 1.0
+            r = r * np.hypot(r * r - mu[k], d)
+            k = int(feeds[k])
+            if k < 0:
+                return r
+            r = r / abs(coupling)

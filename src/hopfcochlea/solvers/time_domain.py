@@ -191,7 +191,10 @@ def _settle(u, F, w, mu, wp, D, M, rtol, t, t_end, steps):
     while t < t_end:
         sigma = w * (abs(mu) + 0.5 * xmin)  # min |u|^2 of the last window, halved for safety
         n_per = 1 if sigma <= 0 else max(1, int(np.ceil(1.0 / (sigma * T))))
-        n_per = min(n_per, max(1, int(np.ceil((t_end - t) / T))))
+        fit = int(np.floor((t_end - t) / T))  # whole periods left in the budget: the budget is a budget
+        if fit < 1:
+            break
+        n_per = min(n_per, fit)
         u, xmin = _periods(u, lam, w, tab, M, h, n_per, samples)
         if not np.isfinite(u):
             return c_old, NON_FINITE, change, t, steps, u
