@@ -27,8 +27,8 @@ def _response(c, j, f_hz, level_db):
     F = 1e-4 * 10 ** (level_db / 20)
     for k in range(j):
         d, m = 2 * np.pi * f_hz / c.cf_rad_s[k] - 1, c.mu[k]
-        x = brentq(lambda x: x * ((x - m) ** 2 + d * d) - F * F, 0.0, F ** (2 / 3) * (1 + 1e-12), xtol=1e-300,
-                   rtol=1e-15)
+        x = brentq(lambda x, d=d, m=m, F=F: x * ((x - m) ** 2 + d * d) - F * F, 0.0, F ** (2 / 3) * (1 + 1e-12),
+                   xtol=1e-300, rtol=1e-15)
         F = c.coupling * np.sqrt(x)
     return F / c.coupling
 
@@ -211,3 +211,25 @@ def test_the_time_budget_is_a_budget():
     ds = hc.steady_state(c, hc.TwoTone(30, 60, 1.01), method="time", max_time_s=0.05, strict=False)
     assert (ds.simulated_time_s.values <= 0.05).all()
     assert (ds.status.values != 0).any()
+
+
+def test_a_long_time_domain_run_is_announced():
+    """20 points at w_p = 1e6 rad/s, far above every CF: the estimate (within 2x of the steps actually taken
+    on small cases here) says so before the work starts (the warning made an error stops the call there)."""
+    import warnings
+
+    from hopfcochlea.solvers.time_domain import step_size_constant
+    from hopfcochlea.steady import time_domain_work
+
+    c = Cochlea.paper()
+    for st, budget in ((hc.TwoTone(30, np.linspace(40, 90, 16), [8, 0.25]), 30.0),
+                       (hc.TwoTone(30, [40, 60], [1.1], probe_rad_s=1e6), 0.1)):
+        wp = st.probe_frequency(c)
+        r, f, g = st.grid()
+        est = time_domain_work(c, np.full(r.shape, wp), (r - 1) * wp, f, g, 1e-6, step_size_constant(1e-6), budget)
+        done = float(hc.steady_state(c, st, method="time", strict=False, max_time_s=budget).n_steps.sum())
+        assert 0.4 < est / done < 2.5
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        with pytest.raises(UserWarning, match="integration steps ahead"):
+            hc.steady_state(c, hc.TwoTone(30, np.linspace(40, 90, 10), [8, 0.25], probe_rad_s=1e6), method="time")

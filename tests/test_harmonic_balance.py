@@ -501,48 +501,40 @@ def test_the_paper_grids_compile_nothing(monkeypatch, tmp_path):
     assert {"fig1b", "fig3", "fig2", "dp_growth"} <= set(res)
 
 
-def test_concurrent_solves_restore_the_blas_threads(monkeypatch):
-    """The kernel's one-BLAS-thread limit: a solve runs its kernel threads with the BLAS at one thread; two solves
-    in threads at once (made to overlap) share one limit; the BLAS's own thread counts are back afterwards
-    whatever order the solves end in. (Without the limit the 17 x 17 x 21 distortion map took 14-18 s instead of
-    9.3 s: two kernel threads each running a two-thread LU.)"""
+def test_one_result_wherever_the_kernels_run(monkeypatch):
+    """A distortion map through the compiled solves (LUs up to n = 700: a two-thread getrf has other bits there)
+    is bit-identical run from the main thread, from a worker thread, as two maps at once in two threads, and with
+    one or two kernel threads; every BLAS's process-wide thread count is as before."""
     import threading
 
     from threadpoolctl import threadpool_info
 
-    from hopfcochlea.solvers import hb_kernel
+    from hopfcochlea.protocols.distortion import distortion
 
-    monkeypatch.setenv("HOPFCOCHLEA_THREADS", "2")  # two kernel threads, so the limit applies on any machine
+    c = Cochlea.paper()
+    lev = np.arange(0.0, 81.0, 5.0)
+
+    def run():
+        return distortion(c, 5, np.linspace(1.05, 1.5, 5), lev, lev, optimal_ratio=False)
+
     before = [x["num_threads"] for x in threadpool_info()]
-    monkeypatch.setattr(hb, "COMPILED_WORK", 0.0)
-    hb._kernel()  # compiled before the threads start
-    threaded = hb_kernel.threaded
-    seen = []
+    run()  # compiled (or loaded) before anything is compared
+    ref = run()
+    assert int(ref.attrs["max_harmonics_used"]) > 100
+    ref = ref.dp_response.values
+    got = {}
 
-    def watched(work, items):
-        seen.append([x["num_threads"] for x in threadpool_info() if x["user_api"] == "blas"])
-        return threaded(work, items)
+    def in_thread(key):
+        got[key] = run().dp_response.values
 
-    monkeypatch.setattr(hb_kernel, "threaded", watched)
-    start, F, a = _strong_points(20)
-    assert np.all(hb.newton(start, F, a)[3] == Status.OK)
-    assert seen and all(n == 1 for n in seen[-1])  # one BLAS thread while the kernel threads run
-    both_inside = threading.Barrier(2, timeout=60)
-    inside = []
-
-    def overlapping(work, items):
-        both_inside.wait()
-        inside.append(hb_kernel._LIMITED[0])
-        both_inside.wait()
-        return threaded(work, items)
-
-    monkeypatch.setattr(hb_kernel, "threaded", overlapping)
-    out = []
-    threads = [threading.Thread(target=lambda k=k: out.append(hb.newton(start[k:], F[k:], a[k:]))) for k in (0, 4)]
-    for t in threads:
+    threads = [threading.Thread(target=in_thread, args=(k,)) for k in ("a", "b")]
+    for t in threads:  # two at once
         t.start()
     for t in threads:
         t.join()
-    assert len(out) == 2 and all(np.all(o[3] == Status.OK) for o in out)
-    assert inside == [2, 2]  # both inside one shared limit
+    in_thread("worker alone")
+    monkeypatch.setenv("HOPFCOCHLEA_THREADS", "1")
+    got["one kernel thread"] = run().dp_response.values
+    for key, value in got.items():
+        assert np.array_equal(value, ref), key
     assert [x["num_threads"] for x in threadpool_info()] == before

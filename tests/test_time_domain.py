@@ -245,3 +245,22 @@ def test_three_tones_against_solve_ivp():
     ref = np.array([[np.mean(zj * np.exp(-1j * wk * t_eval)) for zj in z] for wk in w])  # exact over 4 periods
     got = ds.response.values
     assert np.max(np.abs(got - ref) / np.abs(ref)) < 1e-5
+
+
+def test_one_result_whatever_the_core_count(monkeypatch):
+    """The time domain's points are chunked by the core count (a sweep's workers use one kernel thread): the
+    result of every point is the same bits with one kernel thread or two (before, each chunk dropped the harmonics
+    below 1e-16 of its own largest point, so a point's input to the next oscillator depended on its chunk
+    partners: 285 of 1536 probe values differed on this grid)."""
+    import warnings
+
+    warnings.simplefilter("ignore")
+    for kappa in (0.7, 1.3):
+        c = Cochlea.geometric(8, 2 * np.pi * 16000, 2.0, -0.08, kappa)
+        st = TwoTone(probe_db=[15.0, 50.0], sup_db=np.linspace(40, 90, 6), sup_ratio=[4.0, 0.25], probe_oscillator=4)
+        res = []
+        for n in ("2", "1"):
+            monkeypatch.setenv("HOPFCOCHLEA_THREADS", n)
+            res.append(steady_state(c, st, method="time", strict=False))
+        for name in ("spectrum", "n_harmonics", "n_steps", "simulated_time_s", "status"):
+            assert np.array_equal(res[0][name].values, res[1][name].values, equal_nan=True), (kappa, name)

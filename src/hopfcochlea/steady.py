@@ -15,6 +15,7 @@ paper Fig. 3A), n = 1 the suppressor (B_j = |c_1|, Fig. 3B), n = -1 the distorti
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -265,6 +266,11 @@ def solve_two_tone(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarra
     else:
         from .solvers import time_domain as td  # numba: imported (and compiled) only when the time domain runs
 
+        steps = time_domain_work(cochlea, wp, D, f, g, opts.rtol, td.step_size_constant(opts.rtol), opts.max_time_s)
+        if steps > WORK_WARN_STEPS and progress is None:
+            warnings.warn(f"time domain: about {steps:.2g} integration steps ahead (a minute or more; estimated "
+                          "from each oscillator's transient and fastest rate); pass progress=True for a bar, a "
+                          "smaller max_time_s, or method='hb' (exact, no time steps)", UserWarning, stacklevel=4)
         coef, status, change, sim_t, steps, step_change, k_res = td.td_two_tone(
             cf, mu, kappa, wp, D, f, g, opts.rtol / 2.0, td.step_size_constant(opts.rtol), opts.max_time_s,
             TD_HARMONICS, 16, opts.verify_step, progress=progress, feeds=cochlea.feeds)
@@ -280,6 +286,27 @@ def solve_two_tone(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarra
             out["step_change"] = step_change
     dataset.mark_unstable(out)
     return out
+
+
+#: Time-domain work (integration steps) above which ``steady_state`` says so before it starts.
+WORK_WARN_STEPS = 1e9
+
+
+def time_domain_work(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarray, g: np.ndarray, rtol: float,
+                     c_h: float, max_time_s: float) -> float:
+    """An estimate of the two-tone time domain's integration steps, summed over points and oscillators: each
+    oscillator integrates for about ``2T + ln(1 / rtol) / (w_j |mu_j|)`` (its transient's decay; the budget
+    where mu_j = 0), at least three beat periods ``T = 2 pi / |D|``, within ``max_time_s``, at ``Lambda / c_h``
+    steps per second, ``Lambda`` the fastest rate the step plan resolves: the detuning of either tone from CF
+    plus ``w_j (|mu_j| + 3 X)``, ``X = (|f| + |g|)^(2/3)`` bounding |u|^2 (solvers.time_domain.step_count)."""
+    w, mu = cochlea.cf_rad_s[None, :], np.abs(cochlea.mu)[None, :]
+    T = 2 * np.pi / np.abs(D)[:, None]
+    with np.errstate(divide="ignore"):
+        settle = np.where(mu > 0, 2 * T + np.log(1.0 / rtol) / (w * mu), max_time_s)
+    t = np.minimum(np.maximum(settle, 3 * T), max_time_s)
+    X = (np.abs(f) + np.abs(g))[:, None] ** (2.0 / 3.0)
+    rate = np.maximum(np.abs(wp[:, None] - w), np.abs(wp[:, None] + D[:, None] - w)) + w * (mu + 3 * X)
+    return float(np.sum(t * rate / c_h))
 
 
 def _grid_label(ds: xr.Dataset, dims: tuple, mask: np.ndarray) -> str:

@@ -7,6 +7,7 @@ vector of length 2K + 1 with ``c_n`` at index ``n + K``.
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 
@@ -142,21 +143,48 @@ def cores() -> int:
     return max(1, int(value)) if value.isdigit() else (os.cpu_count() or 1)
 
 
+_SLOTS: list = []  # one semaphore of cores() kernel slots, shared by every call in the process
+_SLOTS_LOCK = threading.Lock()
+_HOLDING = threading.local()
+
+
+def _slot() -> threading.Semaphore:
+    with _SLOTS_LOCK:
+        if not _SLOTS:
+            _SLOTS.append(threading.Semaphore(cores()))
+        return _SLOTS[0]
+
+
+def _in_slot(work: Callable, x):
+    """``work(x)`` holding one of the process's kernel slots (a thread already holding one runs it inline)."""
+    if getattr(_HOLDING, "slot", False):
+        return work(x)
+    with _slot():
+        _HOLDING.slot = True
+        try:
+            return work(x)
+        finally:
+            _HOLDING.slot = False
+
+
 def threaded(work: Callable, items: Iterable, progress: Callable[[int, int], None] | None = None) -> list:
     """``[work(x) for x in items]`` on one thread per core (the compiled kernels release the GIL), in order;
-    ``progress(done, total)`` after each item. Threads, not a numba parallel kernel: no extra compile time."""
+    ``progress(done, total)`` after each item. Threads, not a numba parallel kernel: no extra compile time.
+    Every item runs in one of ``cores()`` slots shared by the whole process, so that calls made at once from
+    several threads share the cores instead of oversubscribing them (two distortion maps in two threads took
+    3.3x the time of the two in turn)."""
     items = list(items)
     total = len(items)
     workers = min(total, cores())
     out = []
     if workers <= 1:
         for x in items:
-            out.append(work(x))
+            out.append(_in_slot(work, x))
             if progress is not None:
                 progress(len(out), total)
         return out
     with ThreadPoolExecutor(workers) as pool:
-        for part in pool.map(work, items):
+        for part in pool.map(lambda x: _in_slot(work, x), items):
             out.append(part)
             if progress is not None:
                 progress(len(out), total)

@@ -10,8 +10,8 @@ each point runs its whole iteration in compiled code: no per-point Python work. 
 ``max|J dc + R| / max|R|``), else ``dgetrf`` for the rest of that solve; both through numba's own binding (an
 external symbol, so the kernels are cached like the time-domain ones). The triangular solves are written out
 (column-major, so their inner loops are contiguous). The rows are split over the cores, with one BLAS thread per
-kernel thread (``threadpoolctl``): two kernel threads each running a two-thread LU made the 17 x 17 x 21
-distortion map 1.3x slower (16.3 s against 12.4 s, one run each).
+kernel thread (:func:`one_blas_thread`): two kernel threads each running a two-thread LU made the 17 x 17 x 21
+distortion map 1.3x slower (16.3 s against 12.4 s, one run each), and a two-thread LU has other bits.
 
 The kernels compile (numba, cached) on first use, with ``hb_point`` 12.3-15.3 s in all (``bench_steady.py``);
 ``harmonic_balance`` therefore uses them only for work that reaches ``COMPILED_WORK``, and the paper's own grids
@@ -20,6 +20,7 @@ stay on the numpy path.
 
 from __future__ import annotations
 
+import ctypes
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -319,12 +320,11 @@ def newton_compiled(c: np.ndarray, F: np.ndarray, a: np.ndarray, tol: float, max
 
     def work(rows: np.ndarray) -> None:
         sl = slice(int(rows[0]), int(rows[-1]) + 1)
-        _newton_rows(c[sl], F[sl], a[sl], tol, max_iter, chord, (int(budget), float(contraction), float(single_tol)),
-                     rn[sl], it[sl], st[sl], q[sl])
+        with one_blas_thread():
+            _newton_rows(c[sl], F[sl], a[sl], tol, max_iter, chord,
+                         (int(budget), float(contraction), float(single_tol)), rn[sl], it[sl], st[sl], q[sl])
 
-    parts = [p for p in parts if p.size]
-    with _one_blas_thread(min(len(parts), cores()) > 1):
-        threaded(work, parts)
+    threaded(work, [p for p in parts if p.size])
     return c, rn, it, st, q
 
 
@@ -334,27 +334,42 @@ def _blas() -> ThreadpoolController:
     return ThreadpoolController()
 
 
+@lru_cache(maxsize=1)
+def _setters() -> tuple:
+    """A setter of the thread count of every BLAS loaded, returning the previous count: OpenBLAS's
+    ``openblas_set_num_threads_local`` where it has one (>= 0.3.27), else threadpoolctl's."""
+    out = []
+    for lib in _blas().lib_controllers:
+        if lib.user_api != "blas":
+            continue
+        try:
+            f = ctypes.CDLL(lib.filepath).openblas_set_num_threads_local
+            f.restype, f.argtypes = ctypes.c_int, [ctypes.c_int]
+        except (OSError, AttributeError):
+            def f(n: int, lib=lib) -> int:
+                before = lib.get_num_threads()
+                lib.set_num_threads(n)
+                return before
+        out.append(f)
+    return tuple(out)
+
+
 _LIMIT = threading.Lock()
-_LIMITED: list = [0, []]  # kernel calls inside the limit, and each BLAS's thread count to restore
+_LIMITED: list = [0, []]  # kernel threads inside the limit, and each BLAS's count to restore
 
 
 @contextmanager
-def _one_blas_thread(active: bool) -> Iterator[None]:
-    """One BLAS thread while kernel threads run (``active``): two kernel threads each running a two-thread LU
-    oversubscribe the cores. The BLAS's thread count is process-wide, so concurrent calls share one limit, set by
-    the first and restored by the last (in any order of their ends); BLAS work in the caller's other threads runs
-    on one thread meanwhile too, and a change of the count while such work runs is the BLAS's own affair.
-    Observed: set from a thread other than the main one after the kernel had run once, OpenBLAS kept its count of
-    2 (from the main thread it takes effect; tested). Such solves are then right but oversubscribed."""
-    if not active:
-        yield
-        return
+def one_blas_thread() -> Iterator[None]:
+    """One BLAS thread while a kernel runs in this thread. LAPACK's getrf gives other bits with two threads than
+    with one (tested from n = 162), so the count must not depend on who calls: the main thread, a worker thread,
+    two solves at once. The count is process-wide: the first kernel thread to enter sets it, the last to leave
+    restores it (BLAS work in other threads meanwhile runs on one thread too). It is set through OpenBLAS's
+    ``openblas_set_num_threads_local``: threadpoolctl's ``openblas_set_num_threads``, called from a thread
+    other than the main one after the BLAS had run, left the count at 2 (observed; the distortion map run in a
+    thread then differed by 3e-16 from the same map in the main thread)."""
     with _LIMIT:
-        if _LIMITED[0] == 0:  # each library's own count, read now, restored by the last to leave
-            libs = [lib for lib in _blas().lib_controllers if lib.user_api == "blas"]
-            _LIMITED[1] = [(lib, lib.get_num_threads()) for lib in libs]
-            for lib in libs:
-                lib.set_num_threads(1)
+        if _LIMITED[0] == 0:
+            _LIMITED[1] = [f(1) for f in _setters()]
         _LIMITED[0] += 1
     try:
         yield
@@ -362,6 +377,6 @@ def _one_blas_thread(active: bool) -> Iterator[None]:
         with _LIMIT:
             _LIMITED[0] -= 1
             if _LIMITED[0] == 0:
-                for lib, n in _LIMITED[1]:
-                    lib.set_num_threads(n)
+                for f, n in zip(_setters(), _LIMITED[1], strict=True):
+                    f(n)
                 _LIMITED[1] = []

@@ -31,7 +31,7 @@ from .coefficients import cores, threaded
 # (numba's cache of this module notices neither a change to these constants nor one to hb_kernel's functions: after
 # editing harmonic_balance.py or hb_kernel.py, delete __pycache__/hb_point*.nbi too; an install replaces them all)
 from .harmonic_balance import HANDED_BACK
-from .hb_kernel import _one_blas_thread, full_cubic, max_abs, newton_point, sized, workspace
+from .hb_kernel import full_cubic, max_abs, newton_point, one_blas_thread, sized, workspace
 
 
 @njit(cache=True, nogil=True, error_model="numpy")  # float division as numpy's: inf, NaN
@@ -344,11 +344,11 @@ def solve_oscillator_compiled(F: np.ndarray | List, gain: float, need: np.ndarra
     parts = [np.arange(s, B, step, dtype=np.int64) for s in range(step)]
 
     def work(idx: np.ndarray):
-        return _solve_rows(idx, F, float(gain), need, float(w), float(mu), wp, D, int(K_min), int(K_max), int(k_top),
-                           *settings, k_used, resid, iters, status, tail, reach)
+        with one_blas_thread():
+            return _solve_rows(idx, F, float(gain), need, float(w), float(mu), wp, D, int(K_min), int(K_max),
+                               int(k_top), *settings, k_used, resid, iters, status, tail, reach)
 
-    with _one_blas_thread(min(len(parts), cores()) > 1):
-        states = threaded(work, parts)
+    states = threaded(work, parts)
     out = _blank(B)
     for idx, s in zip(parts, states, strict=True):
         _merge(out, idx, s)

@@ -315,8 +315,12 @@ def td_two_tone(cf: np.ndarray, mu: np.ndarray, kappa: float, wp: np.ndarray, D:
         def run(sl, j=j, u0=u0, F=F):
             res = td_batch(u0[sl], F[sl], cf[j], mu[j], wp[sl], D[sl], rtol, c_h, max_time, DFT_MAX_K, min_steps,
                            verify)
-            k = int(np.max(significant_k(np.nan_to_num(res[0]), 1e-16), initial=0))  # below rounding: dropped
-            return (res[0][:, DFT_MAX_K - k : DFT_MAX_K + k + 1], *res[1:])
+            # below rounding: dropped, row by row, so that a point's input to the next oscillator does not
+            # depend on the points that share its chunk (the chunks follow the core count)
+            rk = significant_k(np.nan_to_num(res[0]), 1e-16)
+            c = np.where(np.abs(np.arange(-DFT_MAX_K, DFT_MAX_K + 1))[None, :] <= rk[:, None], res[0], 0)
+            k = int(np.max(rk, initial=0))
+            return (c[:, DFT_MAX_K - k : DFT_MAX_K + k + 1], *res[1:])
 
         report = None if progress is None else (
             lambda done, total, j=j: progress(j * B + min(done * chunk, B), N * B))
