@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import hopfcochlea as hc
-from hopfcochlea.listen import Stream
+from hopfcochlea.sound.listen import Stream
 
 FS = 44100.0
 
@@ -58,7 +58,7 @@ def rtf(cochlea: hc.Cochlea, seconds: float, generic: bool = False, repeats: int
     return best, steps
 
 
-MEMORY = ("import numpy as np, hopfcochlea as hc; from hopfcochlea.listen import Stream;"
+MEMORY = ("import numpy as np, hopfcochlea as hc; from hopfcochlea.sound.listen import Stream;"
           "c = hc.Cochlea.paper(); s = Stream(c, 44100.0, peak_db=96.0, output_rate_hz=100.0);"
           "x = hc.Waveform.noise(70.0, 1.0, 44100.0, seed=0).samples;"
           "parts = [s.process(x) for _ in range({reps})] + [s.finish()];"

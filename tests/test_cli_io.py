@@ -226,3 +226,17 @@ def test_reproduce_labels_follow_the_levels_used(tmp_path, capsys):
     assert "A_40dB" in text and "A_30dB" not in text
     report = (out / "report.md").read_text()
     assert "Probe 35 dB SPL" in report and "suppressor levels 40..100 dB SPL" in report
+
+
+def test_tables_never_cut_a_number(capsys, monkeypatch):
+    """At 80 columns (a terminal of that width, or any pipe) every number of a table is printed whole: the table
+    grows wider instead, and text wraps between words."""
+    monkeypatch.setenv("COLUMNS", "80")
+    code, out, err = run(["steady", "--json"], capsys)
+    rec = json.loads(out)
+    code, out, err = run(["steady"], capsys)
+    assert code == 0 and "…" not in out
+    for a in rec["probe_amplitude"]:
+        assert format(a, ".7e") in out
+    code, out, err = run(["distortion", "--l1", "0:80:10", "--l2", "0:80:10"], capsys)
+    assert code == 0 and "…" not in out and "-92.6" in out

@@ -7,7 +7,7 @@ import scipy.linalg as sla
 
 from hopfcochlea import Cochlea, Status
 from hopfcochlea.solvers import harmonic_balance as hb
-from hopfcochlea.solvers import hb_chain, hb_kernel, hb_point
+from hopfcochlea.solvers import hb_chain, hb_kernel, hb_point, hb_settings
 from hopfcochlea.solvers.cubic import cubic_root_status
 
 
@@ -126,7 +126,7 @@ def test_float32_directions_that_miss_are_taken_again_in_float64():
     assert np.linalg.cond(M) > 1e7
     lu, piv, _ = sla.lapack.sgetrf(M.T.astype(np.float32))
     x = sla.lapack.sgetrs(lu, piv, np.r_[-R.real, -R.imag].astype(np.float32))[0].astype(float)
-    assert hb_kernel._linear_misfit(a[0], P, S, x[:3] + 1j * x[3:], R, np.empty_like(R)) > 100 * hb.SINGLE_TOL
+    assert hb_kernel._linear_misfit(a[0], P, S, x[:3] + 1j * x[3:], R, np.empty_like(R)) > 100 * hb_settings.SINGLE_TOL
     rules = (hb.TOL, hb.MAX_ITER, True, hb.CHORD_BUDGET, hb.CHORD_CONTRACTION)
     double = hb_kernel.newton_compiled(start, F, a, *rules, single_tol=0.0)
     checked = hb_kernel.newton_compiled(start, F, a, *rules)
@@ -210,7 +210,7 @@ def test_compiled_start_is_numpys():
     a = hb.detuning(K, c.cf_rad_s[1], c.mu[1], wp, D)
     for i in range(wp.size):
         ref, good = hb.mean_field_guess(F[i : i + 1], a[i : i + 1])
-        got, ok = hb_point._mean_field(F[i], a[i], hb.BIG, hb.MEAN_FIELD_SWEEPS, 100)
+        got, ok = hb_point._mean_field(F[i], a[i], hb_settings.BIG, hb_settings.MEAN_FIELD_SWEEPS, 100)
         assert ok and good[0]
         assert np.max(np.abs(got - ref[0])) <= 1e-13 * np.max(np.abs(ref[0]))
 

@@ -48,7 +48,7 @@ def _feed(stream: Stream, samples: np.ndarray, sizes) -> list:
 def test_any_chunking_equals_the_one_shot_run():
     c = Cochlea.greenwood(8, 200.0, 5000.0, chains=2)
     w = Waveform.tone(1000.0, 60.0, 0.05, FS) + Waveform.noise(40.0, 0.05, FS, seed=1)
-    from hopfcochlea.listen import peak_db
+    from hopfcochlea.sound.listen import peak_db
 
     one = run(c, w)
     stream = Stream(c, FS, peak_db=peak_db(w))  # what run() declares
@@ -62,7 +62,7 @@ def test_any_chunking_equals_the_one_shot_run():
 def test_the_layered_kernel_is_the_generic_one():
     """Interleaved chains go through ``solvers.layered`` (vectorised over each layer); at one rate for every layer
     the generic complex-valued kernel of ``solvers.chain`` gives the same numbers, step for step."""
-    from hopfcochlea.listen import peak_db
+    from hopfcochlea.sound.listen import peak_db
 
     c = Cochlea.greenwood(22, 100.0, 7000.0, chains=4)  # a partial last layer
     w = Waveform.noise(75.0, 0.08, FS, seed=3) + Waveform.click(90.0, 0.08, FS, delay_s=0.03)
@@ -138,7 +138,7 @@ def test_decimation_in_the_kernel_in_any_chunking(generic):
     """Decimated streams sum |z|^2 over blocks inside the kernels, the open block carried across chunks (down to
     one sample) and the filters' delay left out: every chunking gives the block RMS of the one-shot full-rate
     response (1e-12), at the same times."""
-    from hopfcochlea.listen import peak_db
+    from hopfcochlea.sound.listen import peak_db
 
     c = Cochlea.greenwood(12, 200.0, 5000.0, chains=3)
     w = Waveform.tone(1000.0, 70.0, 0.04, FS) + Waveform.noise(45.0, 0.04, FS, seed=4)
@@ -251,7 +251,7 @@ def test_slower_apical_layers_keep_the_exact_cascade():
     c = Cochlea.greenwood(40, 100.0, 16000.0, chains=4)
     f = float(c.cf_hz[9])
     w = Waveform.tone(f, 85.0, 0.6, fs, ramp_s=0.01)
-    from hopfcochlea.listen import peak_db
+    from hopfcochlea.sound.listen import peak_db
 
     steps = {}
     for multirate in (True, False):
@@ -277,7 +277,7 @@ def test_slower_apical_layers_follow_the_fine_step_response():
     each oscillator's RMS of the one-rate engine at rtol = 1e-9 (2.5e-4 measured, at the click) and no further from
     it than the one-rate engine at the same rtol (a drive one step late in the slower layers is off by ~30 %): the
     timing of their drive, not only the envelope."""
-    from hopfcochlea.listen import peak_db
+    from hopfcochlea.sound.listen import peak_db
 
     fs = 44100.0
     c, w = _loud(fs)
@@ -297,7 +297,7 @@ def test_slower_apical_layers_follow_the_fine_step_response():
 
 
 def test_any_chunking_equals_the_one_shot_run_with_slower_layers():
-    from hopfcochlea.listen import peak_db
+    from hopfcochlea.sound.listen import peak_db
 
     fs = 44100.0
     c, w = _loud(fs)
@@ -317,8 +317,8 @@ def test_a_looser_rtol_takes_longer_steps_and_stays_within_it():
     1e-3 and 1e-2 take fewer steps per sample than 1e-4, and the complex response to loud noise and a click stays
     within rtol of each oscillator's RMS (against rtol = 1e-9), its error growing with rtol. Measured: 1.8e-5,
     1.8e-4 and 1.6e-3 of the RMS at 11.3, 6.6 and 3.9 steps per sample."""
-    from hopfcochlea.listen import peak_db, sound_step_constant
     from hopfcochlea.solvers.time_domain import step_size_constant
+    from hopfcochlea.sound.listen import peak_db, sound_step_constant
 
     assert sound_step_constant(1e-4) == step_size_constant(1e-4) == 0.4
     assert sound_step_constant(1e-2) == pytest.approx(0.4 * 100 ** 0.25)  # 1.26, inside RK4's stability (2.8)
@@ -344,8 +344,8 @@ def test_a_looser_rtol_takes_longer_steps_and_stays_within_it():
 def test_step_level_is_the_fewest_steps_that_meet_the_rule():
     """``step_level`` against its definition by a search from one step: the first level with h rate <= c_h, else
     the last, for rates across and beyond the table (and at its boundaries)."""
-    from hopfcochlea.listen import step_counts
     from hopfcochlea.solvers.chain import step_level
+    from hopfcochlea.sound.listen import step_counts
 
     fs, c_h = 44100.0, 0.4
     rng = np.random.default_rng(7)

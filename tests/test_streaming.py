@@ -8,10 +8,10 @@ import pytest
 import xarray as xr
 
 from hopfcochlea import Cochlea, Waveform, run
-from hopfcochlea.cochleagram import Pooled
 from hopfcochlea.errors import InputError
 from hopfcochlea.io import NetCDFAppender, open_dataset, to_netcdf
-from hopfcochlea.streaming import listen_file
+from hopfcochlea.sound.cochleagram import Pooled
+from hopfcochlea.sound.streaming import listen_file
 
 FS = 16000
 
@@ -89,8 +89,8 @@ def test_the_appended_file_equals_the_one_written_at_once(tmp_path):
 def test_a_failure_part_way_leaves_no_file(tmp_path, two_tone_flac, monkeypatch):
     import soundfile as sf
 
-    from hopfcochlea import streaming
     from hopfcochlea.errors import NotConvergedError
+    from hopfcochlea.sound import streaming
 
     out = tmp_path / "out" / "r.nc"
     out.parent.mkdir()

@@ -34,9 +34,9 @@ from threadpoolctl import ThreadpoolController
 from ..status import NEWTON_FAILED, NON_FINITE, OK, SINGULAR_JACOBIAN
 from .coefficients import cores, threaded
 
-# (numba's cache of this module does not notice a change to these constants: after editing harmonic_balance.py,
+# (numba's cache of this module does not notice a change to these constants: after editing hb_settings.py,
 # delete the __pycache__/hb_kernel*.nbi files too; an install replaces every file and so every cache)
-from .harmonic_balance import _POLISH, _UNDECIDED, HALVINGS, SINGLE_TOL, STAGNATION
+from .hb_settings import _POLISH, _UNDECIDED, HALVINGS, SINGLE_TOL, STAGNATION
 
 _getrf = _LAPACK().numba_xxgetrf(types.float64)  # numba's LAPACK binding: an external symbol, so cacheable
 _getrf32 = _LAPACK().numba_xxgetrf(types.float32)

@@ -27,11 +27,11 @@ from numba.typed import List
 
 from ..status import HARMONIC_LIMIT, NON_FINITE, OK
 from .coefficients import cores, threaded
+from .hb_kernel import full_cubic, max_abs, newton_point, one_blas_thread, sized, workspace
 
 # (numba's cache of this module notices neither a change to these constants nor one to hb_kernel's functions: after
-# editing harmonic_balance.py or hb_kernel.py, delete __pycache__/hb_point*.nbi too; an install replaces them all)
-from .harmonic_balance import HANDED_BACK
-from .hb_kernel import full_cubic, max_abs, newton_point, one_blas_thread, sized, workspace
+# editing hb_settings.py or hb_kernel.py, delete __pycache__/hb_point*.nbi too; an install replaces them all)
+from .hb_settings import HANDED_BACK
 
 
 @njit(cache=True, nogil=True, error_model="numpy")  # float division as numpy's: inf, NaN

@@ -19,6 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
+#: Fill of the places a task does not reach, by dtype kind.
+FILL = {"f": np.nan, "c": complex(np.nan, np.nan), "i": -1, "u": 0, "b": False, "U": ""}
+
+
+def fill_value(dtype: np.dtype):
+    return FILL[np.dtype(dtype).kind]
+
 
 def _plan(arr) -> tuple[Path, object] | None:
     """(the array's folder, its compressor or None) if its chunks can be written directly."""

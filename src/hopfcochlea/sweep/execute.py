@@ -1,6 +1,6 @@
 """Running a sweep: tasks on local worker processes or a Dask distributed cluster, results written as they come.
 
-A worker computes a task and writes its data chunks (``tasks.task_in_worker``: its own chunks, never shared);
+A worker computes a task and writes its data chunks (``task_in_worker``: its own chunks, never shared);
 the parent creates the store and is the only writer of the bookkeeping (``store.SweepStore``), which it records
 after the worker returns. At most ``4 x workers`` tasks are in flight, so a study of 10^6 tasks
 needs no more memory than one of 10. A task that fails is recorded (``task_status``, ``task_message``) and the
@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 from ..errors import InputError
 from .config import SweepConfig
-from .store import SweepStore
-from .tasks import compute_task, task_in_worker
+from .store import SweepStore, write_record
+from .tasks import compute_task, describe
 
 
 @dataclass(frozen=True)
@@ -41,6 +41,21 @@ class Summary:
 #: Thread counts of the numerical libraries in local workers: one core each, so N workers use N cores.
 _ONE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS",
                                 "HOPFCOCHLEA_THREADS")}
+
+
+def task_in_worker(text: str, index: tuple[int, ...], store: str) -> tuple:
+    """Run one task and write its data chunks into the existing store (they are its own: chunk-aligned, safe
+    beside other workers). Returns (index, ok, message, compute seconds, write seconds, permanent): the parent
+    records the bookkeeping."""
+    index, record, _, message, seconds, permanent = compute_task(text, index)
+    if record is None:
+        return index, False, message, seconds, 0.0, permanent
+    t = time.perf_counter()
+    try:
+        write_record(store, text, index, record)
+    except Exception as exc:  # a full disk, a vanished store: not the task's fault, so tried again on resume
+        return index, False, f"writing the result: {describe(exc)}", seconds, time.perf_counter() - t, False
+    return index, True, "", seconds, time.perf_counter() - t, True
 
 
 def _worker_start(parent: int, protocol: str, method: str | None) -> None:

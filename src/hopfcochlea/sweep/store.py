@@ -27,9 +27,8 @@ import xarray as xr
 
 from .._version import __version__
 from ..errors import InputError
-from .chunks import write_chunk, write_grid_point
+from .chunks import fill_value, write_chunk, write_grid_point
 from .config import SweepConfig
-from .tasks import fill_value
 
 #: Tasks per chunk of the bookkeeping variables (a few kB per chunk rewrite).
 TASK_CHUNK = 4096

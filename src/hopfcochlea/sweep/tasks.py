@@ -17,15 +17,8 @@ import numpy as np
 import xarray as xr
 
 from ..errors import HopfCochleaError
+from .chunks import FILL, fill_value
 from .config import SweepConfig, from_text
-
-#: Fill of the places a task does not reach, by dtype kind.
-FILL = {"f": np.nan, "c": complex(np.nan, np.nan), "i": -1, "u": 0, "b": False, "U": ""}
-
-
-def fill_value(dtype: np.dtype):
-    return FILL[np.dtype(dtype).kind]
-
 
 #: Attributes of a protocol's result that vary with the grid: kept as variables.
 KEPT_ATTRS = {"tuning": ("probe_hz",), "distortion": ("f2_hz",)}
@@ -61,8 +54,8 @@ def _protocol(config: SweepConfig, params: dict) -> xr.Dataset:
         paradigm = None if p["paradigm"] == "grid" else p["paradigm"]
         return distortion(cochlea, p["f2_oscillator"], p["f2_f1"], p.get("l1_db") if paradigm is None else None,
                           p.get("l2_db"), paradigm, optimal_ratio=False)
-    from ..listen import run
-    from ..waveform import Waveform
+    from ..sound.listen import run
+    from ..sound.waveform import Waveform
 
     channel = p["channel"] if p["channel"] == "mean" else int(p["channel"])
     sound = Waveform.read(p["file"], channel=channel)
@@ -86,7 +79,7 @@ def warm_up(protocol: str, method: str | None = None) -> None:
 
             steady_state(Cochlea.paper(), TwoTone(30.0, [40.0], 8.0), method="time")
         elif protocol == "listen":
-            from ..listen import Stream
+            from ..sound.listen import Stream
 
             Stream(Cochlea.paper(), 16000.0, peak_db=40.0).process(np.zeros(200))
 
@@ -166,30 +159,13 @@ def compute_task(text: str, index: tuple[int, ...]) -> tuple:
     except HopfCochleaError as exc:
         return index, None, None, f"{type(exc).__name__}: {exc}", time.perf_counter() - t, True
     except Exception as exc:
-        return index, None, None, _describe(exc), time.perf_counter() - t, False
+        return index, None, None, describe(exc), time.perf_counter() - t, False
 
 
-def _describe(exc: BaseException) -> str:
+def describe(exc: BaseException) -> str:
     where = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
     at = f" ({where.filename.rsplit('/', 1)[-1]}:{where.lineno})" if where else ""
     return f"{type(exc).__name__}: {exc}{at}"
 
 
-def task_in_worker(text: str, index: tuple[int, ...], store: str) -> tuple:
-    """Run one task and write its data chunks into the existing store (they are its own: chunk-aligned, safe
-    beside other workers). Returns (index, ok, message, compute seconds, write seconds, permanent): the parent
-    records the bookkeeping."""
-    from .store import write_record
-
-    index, record, _, message, seconds, permanent = compute_task(text, index)
-    if record is None:
-        return index, False, message, seconds, 0.0, permanent
-    t = time.perf_counter()
-    try:
-        write_record(store, text, index, record)
-    except Exception as exc:  # a full disk, a vanished store: not the task's fault, so tried again on resume
-        return index, False, f"writing the result: {_describe(exc)}", seconds, time.perf_counter() - t, False
-    return index, True, "", seconds, time.perf_counter() - t, True
-
-
-__all__ = ["compute_task", "task_in_worker", "conform", "fill_value", "run_protocol", "sizes", "warm_up"]
+__all__ = ["compute_task", "conform", "describe", "run_protocol", "sizes", "warm_up"]

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .errors import InputError, reals
-from .units import db_spl_to_amplitude
+from ..errors import InputError, reals
+from ..units import db_spl_to_amplitude
 
 
 def _level(name: str, level_db: float) -> float:
@@ -139,7 +139,7 @@ class Waveform:
         (the last two hold digital values in [-1, 1] only)."""
         import soundfile as sf
 
-        from .io import atomic_path
+        from ..io import atomic_path
 
         scale = 1.0 if full_scale_db is None else 1.0 / _level("full_scale_db", full_scale_db)
         path = os.fspath(path)

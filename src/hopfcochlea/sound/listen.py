@@ -34,12 +34,12 @@ import numpy as np
 import xarray as xr
 from scipy import signal
 
-from .errors import InputError, NotConvergedError
-from .model import Cochlea
-from .solvers.chain import integrate_sampled
-from .solvers.layered import LANES, MULTIRATE_LANES, integrate_layered, layer_width, padded_lanes
-from .solvers.time_domain import step_size_constant
-from .units import AMPLITUDE_UNITS, HZ, RAD_S, db_spl_to_amplitude
+from ..errors import InputError, NotConvergedError
+from ..model import Cochlea
+from ..solvers.chain import integrate_sampled
+from ..solvers.layered import LANES, MULTIRATE_LANES, integrate_layered, layer_width, padded_lanes
+from ..solvers.time_domain import step_size_constant
+from ..units import AMPLITUDE_UNITS, HZ, RAD_S, db_spl_to_amplitude
 from .waveform import Waveform
 
 #: Taps on each side of the band-limited interpolator, and its Kaiser beta.

@@ -16,9 +16,9 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from .errors import InputError
-from .model import Cochlea
-from .units import hz_to_rad_s
+from ..errors import InputError
+from ..model import Cochlea
+from ..units import hz_to_rad_s
 
 #: The paper's CF of oscillator 1 (Sec. II), rad/s.
 PAPER_CF1_RAD_S = 1e5

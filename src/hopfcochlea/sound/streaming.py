@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import InputError
+from ..model import Cochlea
 from .audio import AudioFile
 from .cochleagram import Pooled
-from .errors import InputError
 from .listen import Stream, analytic_peak, default_low_hz, level_of_peak, progress_reporter
-from .model import Cochlea
 from .waveform import _level, level_scale
 
 
@@ -100,7 +100,7 @@ def listen_file(path: str | os.PathLike, cochlea: Cochlea, *, channel: int | str
     top = np.zeros(cochlea.n)
     sink = None
     if out is not None:
-        from .io import NetCDFAppender
+        from ..io import NetCDFAppender
 
         # chunks of ~2 MB along time (netCDF's default for an unlimited dimension is one frame a chunk)
         sink = NetCDFAppender(out, chunk=max(1, 2**18 // cochlea.n))

@@ -10,9 +10,9 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from .cli import _check_writable, _json, app
-from .cli_options import JSON_OPT, ModelOptions, model_options, named
-from .errors import InputError
+from ..errors import InputError
+from .app import app, check_writable, json_text, show
+from .options import JSON_OPT, ModelOptions, model_options, named
 
 
 class Convention(StrEnum):
@@ -61,7 +61,7 @@ def tuning(
 ) -> None:
     """Suppression tuning curve: for each suppressor frequency, the level that suppresses the probe at its CF
     place by the criterion, relative to the probe alone (and the growth rate above it)."""
-    from .protocols.suppression import TuningStatus, arguments, plot, suppression_tuning
+    from ..protocols.suppression import TuningStatus, arguments, plot, suppression_tuning
 
     r, dropped = parse_ratios(ratios)
     cochlea = model.cochlea()
@@ -72,13 +72,13 @@ def tuning(
         typer.echo(f"note: --ratios {ratios}: r = 1, the probe's own frequency, is left out ({r.size} ratios)",
                    err=True)
     if out is not None:
-        _check_writable(out)
+        check_writable(out)
     ds = suppression_tuning(cochlea, probe_db, model.probe_oscillator, criterion_db, r, max_db,
                             convention=convention.value)
     written = []
     if out is not None:
-        from .experiments.render import render_png
-        from .io import to_netcdf
+        from ..experiments.render import render_png
+        from ..io import to_netcdf
 
         written = [to_netcdf(ds, out / "tuning.nc"), render_png(plot, (ds,), out / "tuning.png")]
     status = [TuningStatus(int(s)).name.lower() for s in ds.status.values]
@@ -90,9 +90,8 @@ def tuning(
                         "growth_db_per_db": "dB of suppression per dB of suppressor level"},
               "written": [str(p) for p in written]}
     if as_json:
-        typer.echo(_json(record))
+        typer.echo(json_text(record))
         return
-    from rich.console import Console
     from rich.table import Table
 
     table = Table(title=f"suppression of the probe ({probe_db:g} dB SPL at {ds.attrs['probe_hz']:.6g} Hz, oscillator "
@@ -102,7 +101,7 @@ def tuning(
     for i, s in enumerate(status):
         table.add_row(f"{record['sup_ratio'][i]:.4g}", f"{record['sup_hz'][i]:.6g}",
                       f"{record['threshold_db'][i]:.3f}", f"{record['growth_db_per_db'][i]:.3f}", s)
-    Console().print(table)
+    show(table)
     for p in written:
         typer.echo(f"wrote {p}")
 
@@ -135,9 +134,9 @@ def distortion(
 ) -> None:
     """Distortion products 2f1-f2 and 2f2-f1 (and higher orders) at every oscillator over the L1 x L2 levels
     and f2/f1 ratios, with growth slopes; printed at the f2 place."""
-    from .cli_options import parse_range
-    from .protocols.distortion import arguments, plot
-    from .protocols.distortion import distortion as compute
+    from ..protocols.distortion import arguments, plot
+    from ..protocols.distortion import distortion as compute
+    from .options import parse_range
 
     grid = paradigm is Paradigm.grid
     if not grid and l1 is not None:
@@ -151,12 +150,12 @@ def distortion(
     call = (cochlea, f2_oscillator, ratios, l1_db, l2_db, None if grid else paradigm.value, orders)
     named(lambda: arguments(*call), options)  # the arguments first: a bad one makes no --out folder
     if out is not None:
-        _check_writable(out)
+        check_writable(out)
     ds = compute(*call)
     written = []
     if out is not None:
-        from .experiments.render import render_png
-        from .io import to_netcdf
+        from ..experiments.render import render_png
+        from ..io import to_netcdf
 
         written = [to_netcdf(ds, out / "distortion.nc"), render_png(plot, (ds,), out / "distortion.png")]
     at = ds.sel(oscillator=f2_oscillator)
@@ -179,9 +178,8 @@ def distortion(
     if "best_f2_f1" in ds:
         record["best_f2_f1"] = ds.best_f2_f1.values.tolist()
     if as_json:
-        typer.echo(_json(record))
+        typer.echo(json_text(record))
         return
-    from rich.console import Console
     from rich.table import Table
 
     r0 = at.isel(f2_f1=0)
@@ -201,7 +199,7 @@ def distortion(
         for i, x in enumerate(ds.l2_db.values):
             table.add_row(f"{x:g}", f"{float(ds.l1_db[i]):g}", f"{float(r0.dp_db.sel(dp='2f1-f2')[i]):.2f}",
                           f"{float(r0.dp_db.sel(dp='2f2-f1')[i]):.2f}")
-    Console().print(table)
+    show(table)
     if ratios.size > 1:
         typer.echo(f"the table shows f2/f1 = {ratios[0]:g}, the first of {ratios.size} ratios; --json and --out hold "
                    "every ratio" + (" and best_f2_f1 (the ratio maximising 2f1-f2)" if "best_f2_f1" in ds else ""))
@@ -221,16 +219,16 @@ def characterize(
 ) -> None:
     """Every protocol at the probe oscillator (I/O and tuning, suppression tuning, distortion products): netCDF,
     figures, and physiology.md, the model's figures beside the measured physiology they correspond to."""
-    from .experiments.render import render_png
-    from .io import atomic_path, to_netcdf
-    from .protocols import distortion as dp
-    from .protocols import single_tone, suppression
-    from .protocols.physiology import comparisons, markdown, run_protocols
+    from ..experiments.render import render_png
+    from ..io import atomic_path, to_netcdf
+    from ..protocols import distortion as dp
+    from ..protocols import single_tone, suppression
+    from ..protocols.physiology import comparisons, markdown, run_protocols
 
     if not np.isfinite(probe_db):
         raise InputError(f"--probe-db: must be finite, got {probe_db!r}")
     cochlea = model.cochlea()
-    _check_writable(out)
+    check_writable(out)
     p = run_protocols(cochlea, model.probe_oscillator, probe_db)
     written = []
     for name, ds, plot in (("single_tone", p.single_tone, single_tone.plot), ("tuning", p.tuning, suppression.plot),
@@ -242,7 +240,6 @@ def characterize(
     with atomic_path(out / "physiology.md") as tmp:
         tmp.write_text(markdown(rows, cochlea, model.probe_oscillator))
     written.append(out / "physiology.md")
-    from rich.console import Console
     from rich.table import Table
 
     table = Table(title=f"oscillator {model.probe_oscillator} beside basilar-membrane physiology")
@@ -250,6 +247,6 @@ def characterize(
         table.add_column(col)
     for r in rows:
         table.add_row(r.quantity, r.model_text, r.measured, r.verdict)
-    Console().print(table)
+    show(table)
     for path in written:
         typer.echo(f"wrote {path}")

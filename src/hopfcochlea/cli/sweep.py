@@ -8,9 +8,9 @@ from typing import Annotated
 
 import typer
 
-from .cli import EXIT_NOT_CONVERGED, CliError, _json, app
-from .cli_options import JSON_OPT
-from .errors import InputError
+from ..errors import InputError
+from .app import EXIT_NOT_CONVERGED, CliError, app, json_text
+from .options import JSON_OPT
 
 
 @app.command()
@@ -32,7 +32,7 @@ def sweep(
 ) -> None:
     """Run a sweep: every grid point of CONFIG through its protocol, written to --out as it finishes. Exit 3
     if any task failed (after writing everything else)."""
-    from .sweep.examples import EXAMPLES
+    from ..sweep.examples import EXAMPLES
 
     given = {"--out": out is not None, "--workers": workers is not None, "--scheduler": scheduler is not None,
              "--retry-failed": retry_failed}
@@ -47,7 +47,7 @@ def sweep(
         return
     if config is None:
         raise InputError("CONFIG: give a sweep file (hopfcochlea sweep --example prints one)")
-    from .sweep import config as sweep_config
+    from ..sweep import config as sweep_config
 
     cfg = sweep_config.load(config)
     if dry_run:
@@ -63,7 +63,7 @@ def sweep(
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from .sweep.execute import run_sweep
+    from ..sweep.execute import run_sweep
 
     with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[failed]} failed"),
                   TimeRemainingColumn(), transient=True, disable=as_json, console=Console(stderr=True)) as bar:
@@ -79,7 +79,7 @@ def sweep(
     failed = summary.failed_in_store
     record = {"total": summary.total, "computed": summary.computed, "skipped": summary.skipped,
               "failed": failed, "seconds": summary.seconds, "out": str(out)}
-    typer.echo(_json(record) if as_json else summary.line(out))
+    typer.echo(json_text(record) if as_json else summary.line(out))
     if failed:
         raise CliError(f"{failed} of {summary.total} tasks failed (see task_status and task_message in {out}); "
                        "the others are written", EXIT_NOT_CONVERGED)
@@ -89,7 +89,7 @@ def _dry_run(cfg, workers: int | None, as_json: bool) -> None:
     """Run the first task here, timed: its dimensions, and the run time it implies."""
     import os
 
-    from .sweep.tasks import compute_task
+    from ..sweep.tasks import compute_task
 
     t = time.perf_counter()
     index = next(iter(cfg.tasks()))
@@ -104,7 +104,7 @@ def _dry_run(cfg, workers: int | None, as_json: bool) -> None:
             "estimate_seconds": seconds * cfg.n_tasks / n, "workers": n,
             "first_task": "ok" if record is not None else message}
     if as_json:
-        typer.echo(_json(info))
+        typer.echo(json_text(info))
     else:
         typer.echo(f"{cfg.n_tasks} tasks ({cfg.protocol}); result dimensions: "
                    + ", ".join(f"{k} {v}" for k, v in dims.items()))

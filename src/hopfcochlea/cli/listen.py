@@ -8,9 +8,9 @@ from typing import Annotated
 
 import typer
 
-from .cli import JSON_OPT, _json, app
-from .cli_options import named
-from .errors import InputError
+from ..errors import InputError
+from .app import app, json_text
+from .options import JSON_OPT, named
 
 
 class CfMap(StrEnum):
@@ -38,7 +38,7 @@ def _cochlea(cf_map: CfMap, n: int | None, low_hz: float | None, high_hz: float 
              mu: float | None):
     import numpy as np
 
-    from .model import Cochlea, interleaved
+    from ..model import Cochlea, interleaved
 
     if cf_map is CfMap.paper:  # the paper's chain is fixed: an option that would change it is refused, not ignored
         given = [name for name, v in (("--n", n), ("--low-hz", low_hz), ("--high-hz", high_hz),
@@ -93,20 +93,20 @@ def listen(
     sound's analytic signal), a cochleagram and a summary."""
     import numpy as np
 
-    from .cli import _check_writable
-    from .streaming import listen_file
+    from ..sound.streaming import listen_file
+    from .app import check_writable
 
     for target in (out, plot):
         if target is not None:
-            _check_writable(target.parent if str(target.parent) else Path("."))
+            check_writable(target.parent if str(target.parent) else Path("."))
     cochlea = _cochlea(cf_map, n, low_hz, high_hz, chains, mu)
     res = named(lambda: listen_file(path, cochlea, channel=_channel(channel), level_db=level_db,
                                     full_scale_db=full_scale_db, output_rate_hz=output_rate_hz, out=out,
                                     progress=_long_sound(path), rtol=rtol), OPTION_NAMES)
     written = [res.written] if res.written is not None else []
     if plot is not None:
-        from . import cochleagram
-        from .experiments.render import render_png
+        from ..experiments.render import render_png
+        from ..sound import cochleagram
 
         written.append(render_png(cochleagram.plot, (res.pooled.dataset(), res.pooled.waveform(),
                                                      f"{path.name}: {cochlea.n} oscillators"), plot))
@@ -121,7 +121,7 @@ def listen(
                         "cf_hz_range": "Hz"},
               "written": [str(p) for p in written]}
     if as_json:
-        typer.echo(_json(record))
+        typer.echo(json_text(record))
     else:
         typer.echo(f"{path.name}: {res.duration_s:.3g} s at {res.sample_rate_hz:g} Hz through {cochlea.n} "
                    f"oscillators ({record['cf_hz_range'][0]:.4g}-{record['cf_hz_range'][1]:.4g} Hz), "

@@ -1,76 +1,22 @@
-"""Command line: ``hopfcochlea steady | reproduce | theory``.
-
-Every failure the user can cause ends with one line on stderr and a non-zero exit code: 2 for input the
-package refuses (its :class:`InputError`, and usage errors), 3 for a solve that did not converge (whatever was
-computed is still printed or written), 1 for anything else (a bug; ``HOPFCOCHLEA_DEBUG=1`` shows the traceback).
-"""
+"""The paper's commands: ``hopfcochlea steady | reproduce | theory``."""
 
 from __future__ import annotations
 
-import json
 import os
-import sys
-import tempfile
-import warnings
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from ._version import __version__
-from .cli_options import JSON_OPT, METHOD_OPT, Method, ModelOptions, model_options, parse_range
-from .errors import InputError, NotConvergedError
-
-app = typer.Typer(add_completion=False, pretty_exceptions_enable=False, rich_markup_mode=None,
-                  help="Feed-forward Hopf cochlea (Ouchi & Nakao): steady states, theory, the paper's figures, "
-                  "sounds, the physiologist's protocols, sweeps.")
-
-EXIT_INTERNAL = 1
-EXIT_USAGE = 2
-EXIT_NOT_CONVERGED = 3
-
-
-class CliError(Exception):
-    """A one-line error with an exit code."""
-
-    def __init__(self, message: str, code: int = EXIT_USAGE) -> None:
-        super().__init__(message)
-        self.code = code
-
-
-def _version(value: bool) -> None:
-    if value:
-        typer.echo(f"hopfcochlea {__version__}")
-        raise typer.Exit()
-
-
-@app.callback()
-def _root(version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
-                                                help="print the version and exit")] = False) -> None:
-    """Feed-forward Hopf cochlea (Ouchi & Nakao): steady states, theory, the paper's figures."""
+from .._version import __version__
+from ..errors import InputError, NotConvergedError
+from .app import EXIT_NOT_CONVERGED, CliError, app, check_writable, fmt, json_text, show
+from .options import JSON_OPT, METHOD_OPT, Method, ModelOptions, model_options, parse_range
 
 
 def _levels(text: str, option: str):
     lev = parse_range(text, option)
     return float(lev[0]) if lev.size == 1 else lev
-
-
-def _json(record: dict) -> str:
-    """Strict JSON: NaN and infinities (failed points, a -inf level) become null."""
-    def clean(v):
-        if isinstance(v, float):
-            return v if v == v and abs(v) != float("inf") else None
-        if isinstance(v, dict):
-            return {k: clean(x) for k, x in v.items()}
-        if isinstance(v, list | tuple):
-            return [clean(x) for x in v]
-        return v
-
-    return json.dumps(clean(record), allow_nan=False)
-
-
-def _fmt(x: float, spec: str) -> str:
-    return "nan" if x != x else format(x, spec)
 
 
 @app.command()
@@ -89,9 +35,9 @@ def steady(
     """Two-tone steady state: probe and suppressor amplitudes A_j, B_j, suppression re the probe alone."""
     import numpy as np
 
-    from .steady import steady_state
-    from .stimulus import TwoTone
-    from .units import CONVENTION_LABEL, DB, HZ, LEVEL_UNITS, RAD_S
+    from ..steady import steady_state
+    from ..stimulus import TwoTone
+    from ..units import CONVENTION_LABEL, DB, HZ, LEVEL_UNITS, RAD_S
 
     cochlea = model.cochlea()
     stim = TwoTone(_levels(probe_db, "--probe-db"), _levels(sup_db, "--sup-db"), sup_ratio,
@@ -105,7 +51,7 @@ def steady(
     def values(name):
         return (ds[name].values * nan).tolist()
 
-    from .status import Status
+    from ..status import Status
 
     record = {
         "hopfcochlea_version": __version__, "method": ds.attrs["method"], "model": model.record(),
@@ -130,7 +76,7 @@ def steady(
                   "suppression_db": f"{DB} (20 log10 A / A_alone, {CONVENTION_LABEL['amplitude']})"},
     }
     if as_json:
-        typer.echo(_json(record))
+        typer.echo(json_text(record))
     else:
         _steady_table(ds, model.probe_oscillator, sup_ratio, nan)
     if not ok.all():
@@ -141,10 +87,9 @@ def steady(
 
 def _steady_table(ds, j: int, sup_ratio: float, nan) -> None:
     import numpy as np
-    from rich.console import Console
     from rich.table import Table
 
-    from .status import Status
+    from ..status import Status
 
     dp = np.abs(ds.spectrum.sel(component=-1)) * nan
     sweep = [d for d in ds.probe_amplitude.dims if d != "oscillator"]
@@ -173,19 +118,9 @@ def _steady_table(ds, j: int, sup_ratio: float, nan) -> None:
     for col in cols:
         table.add_column(col, justify="right")
     for k, row in enumerate(rows):
-        table.add_row(*row, _fmt(a[k], ".7e"), _fmt(b[k], ".7e"), _fmt(s[k], ".3f"), _fmt(d[k], ".3e"),
+        table.add_row(*row, fmt(a[k], ".7e"), fmt(b[k], ".7e"), fmt(s[k], ".3f"), fmt(d[k], ".3e"),
                       Status(int(st[k])).name.lower())
-    Console().print(table)
-
-
-def _check_writable(out: Path) -> None:
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(dir=out, prefix=".write-test-")
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise InputError(f"--out: cannot write to folder {str(out)!r}: {exc.strerror or exc}") from None
+    show(table)
 
 
 @app.command()
@@ -201,9 +136,9 @@ def reproduce(
     import numpy as np
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from .experiments import reproduce as rep
-    from .experiments.render import Renderer
-    from .steady import require_quiescent
+    from ..experiments import reproduce as rep
+    from ..experiments.render import Renderer
+    from ..steady import require_quiescent
 
     lev = np.atleast_1d(parse_range(levels, "--levels"))
     if lev.size < 2:
@@ -212,7 +147,7 @@ def reproduce(
     require_quiescent(cochlea)
     if not np.isfinite(probe_db):
         raise InputError("--probe-db: must be finite")
-    _check_writable(out)
+    check_writable(out)
     failures = []
     with Renderer(workers=min(2, os.cpu_count() or 1) if (os.cpu_count() or 1) > 1 else 0) as renderer, \
             Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
@@ -256,8 +191,8 @@ def theory(
     """Two-oscillator theory (paper Sec. IV): probe response at the probe place, exact two-mode and approximate."""
     import numpy as np
 
-    from . import theory as th
-    from .units import CONVENTION_LABEL, LEVEL_UNITS
+    from .. import theory as th
+    from ..units import CONVENTION_LABEL, LEVEL_UNITS
 
     lev = np.atleast_1d(parse_range(sup_db, "--sup-db"))
     if lev.size < 2:
@@ -284,7 +219,7 @@ def theory(
                   "asymptotic_slope_exact_amplitude_db": f"dB/dB ({CONVENTION_LABEL['amplitude']})"},
     }
     if as_json:
-        typer.echo(_json(record))
+        typer.echo(json_text(record))
         return
     from rich.console import Console
     from rich.table import Table
@@ -296,60 +231,11 @@ def theory(
     for i, L in enumerate(record["sup_db"]):
         table.add_row(f"{L:g}", f"{record['probe_amplitude_exact'][i]:.6e}",
                       f"{record['probe_amplitude_approx'][i]:.6e}")
+    show(table)
     console = Console()
-    console.print(table)
     lo, hi = approx["range"]
     console.print(f"asymptotic slope of A over {lo:g}-{hi:g} dB SPL ({approx['n_points']} levels), dB/dB:\n"
                   f"  exact two-mode      {exact['paper']:.4f} (paper convention, 10 log10)   "
                   f"{exact['amplitude']:.4f} (20 log10)\n"
                   f"  paper approximation {approx['paper']:.4f} (paper convention, 10 log10)   "
                   f"{approx['amplitude']:.4f} (20 log10)")
-
-
-def _one_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return text[0] if text else type(exc).__name__
-
-
-def main(argv: list[str] | None = None) -> None:
-    """Entry point: run the app, turn every expected failure into one stderr line and an exit code."""
-    code = 0
-    # a warning is one line too (no source line of the package under it)
-    warnings.formatwarning = lambda message, category, *args, **kwargs: f"hopfcochlea: warning: {message}\n"
-    try:
-        app(args=argv, prog_name="hopfcochlea", standalone_mode=False)
-    except typer.Exit as exc:
-        code = exc.exit_code
-    except (typer.Abort, KeyboardInterrupt):
-        print("hopfcochlea: aborted", file=sys.stderr)
-        code = 130
-    except CliError as exc:
-        print(f"hopfcochlea: error: {_one_line(exc)}", file=sys.stderr)
-        code = exc.code
-    except NotConvergedError as exc:
-        print(f"hopfcochlea: error: {_one_line(exc)}", file=sys.stderr)
-        code = EXIT_NOT_CONVERGED
-    except InputError as exc:
-        print(f"hopfcochlea: error: {_one_line(exc)}", file=sys.stderr)
-        code = EXIT_USAGE
-    except Exception as exc:
-        if hasattr(exc, "format_message") and hasattr(exc, "exit_code"):
-            # click's usage errors: unknown option, bad type, bad choice, missing command (typer vendors click,
-            # so match by interface, not by class)
-            lines = str(exc.format_message()).strip().splitlines() or [type(exc).__name__]
-            print(f"hopfcochlea: error: {lines[0]}", file=sys.stderr)
-            sys.exit(EXIT_USAGE)
-        if os.environ.get("HOPFCOCHLEA_DEBUG"):
-            raise
-        print(f"hopfcochlea: internal error: {type(exc).__name__}: {_one_line(exc)} "
-              "(set HOPFCOCHLEA_DEBUG=1 for the traceback; please report it)", file=sys.stderr)
-        code = EXIT_INTERNAL
-    sys.exit(code)
-
-
-if __name__ == "__main__":  # pragma: no cover
-    main()
-
-
-# the commands defined in their own modules register themselves on ``app``
-from . import cli_listen, cli_protocols, cli_sweep  # noqa: E402, F401
