@@ -7,12 +7,14 @@ from pathlib import Path
 import pytest
 
 README = Path(__file__).resolve().parents[1] / "README.md"
+DOCS = README.parent / "docs"
 
 
 def test_readme_python_tour_runs(tmp_path, monkeypatch, capsys):
-    text = README.read_text()
+    """The README's short tour and the documentation's full one run as written."""
+    text = README.read_text() + (DOCS / "tour.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
-    assert blocks, "README has no python block"
+    assert len(blocks) >= 2, "README or docs/tour.md has no python block"
     monkeypatch.chdir(tmp_path)
     for code in blocks:
         exec(compile(code, "README.md", "exec"), {})
@@ -36,9 +38,11 @@ def test_readme_findings_are_the_default_reproduction(tmp_path, capsys):
     assert info.value.code == 0
     recs = json.loads((tmp_path / "claims.json").read_text())
     found = [Claim(**{k: v for k, v in r.items() if k != "measurable"}) for r in recs]
-    block = re.search(r"<!-- findings:start -->\n(.*?)<!-- findings:end -->", README.read_text(), flags=re.S)
+    page = (DOCS / "reproduction.md").read_text()
+    block = re.search(r"<!-- findings:start -->\n(.*?)<!-- findings:end -->", page, flags=re.S)
     assert block is not None
-    assert block.group(1) == findings_markdown(found), "regenerate the README's findings from claims.json"
+    assert block.group(1) == findings_markdown(found), "regenerate docs/reproduction.md's findings from claims.json"
+    assert findings_markdown(found).splitlines()[0].rstrip(":") + "." in README.read_text()  # the README's count
     assert "all of the paper's" not in README.read_text().lower()
 
 
@@ -67,7 +71,7 @@ def test_readme_table_of_the_listen_default_cochlea():
 
     c = Cochlea.greenwood(100, chains=10)
     rows = re.findall(r"\| (\d+) Hz \| oscillator (\d+) \(([\d.]+) Hz\) \| ([\d.]+) dB \| ([\d.]+) dB/dB \|",
-                      README.read_text())
+                      (DOCS / "cli.md").read_text())
     assert len(rows) == 3
     lev = np.array([40.0, 50.0, 60.0])
     for tone, osc, cf, gain, slope in rows:
@@ -79,9 +83,11 @@ def test_readme_table_of_the_listen_default_cochlea():
 
 
 def _block(name: str) -> str:
-    m = re.search(rf"<!-- {name}:start -->\n(.*?)\n<!-- {name}:end -->", README.read_text(), flags=re.S)
-    assert m is not None, name
-    return m.group(1)
+    """The block between the ``name`` markers, the same wherever the README and the docs pages hold it."""
+    found = [m.group(1) for p in [README, *sorted(DOCS.glob("*.md"))]
+             for m in re.finditer(rf"<!-- {name}:start -->\n(.*?)\n<!-- {name}:end -->", p.read_text(), flags=re.S)]
+    assert found and len(set(found)) == 1, name
+    return found[0]
 
 
 def test_readme_robustness_block_is_the_example_study(tmp_path):

@@ -24,7 +24,7 @@ def single_tone_response(cochlea: Cochlea, freq_rad_s: ArrayLike | None = None, 
     """Steady response of every oscillator to one tone, on the grid ``level_db x freq_rad_s``; give the
     frequency in rad/s (``freq_rad_s``) or in Hz (``freq_hz``).
 
-    Returns ``response`` (complex u_j) and ``amplitude`` (R_j = |u_j|) with dims
+    Returns ``response`` (complex u_j) and ``amplitude`` (``R_j = |u_j|``) with dims
     ``(level_db, freq_rad_s, oscillator)`` and the coordinate ``freq_hz`` (scalar arguments stay scalar
     coordinates).
     """

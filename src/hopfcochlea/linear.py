@@ -57,7 +57,7 @@ def peak_gain(cf_rad_s: np.ndarray, mu: np.ndarray, coupling: float, feeds: np.n
 
 def small_signal_gain(cochlea, freq_hz: ArrayLike):
     """The exact linear transfer of ``cochlea`` to every oscillator at ``freq_hz``: a Dataset with complex
-    ``transfer`` (z_j / F for a forcing F e^{i w t}, F -> 0) and ``gain_db`` (20 log10 |transfer|), dims
+    ``transfer`` (z_j / F for a forcing F e^{i w t}, F -> 0) and ``gain_db`` (``20 log10 |transfer|``), dims
     ``freq`` x ``oscillator``, coordinates ``freq_hz``, ``freq_rad_s`` and the cochlea's. Where mu_j = 0 and the
     frequency is exactly a CF the gain is infinite (``transfer`` = inf + 0j, ``gain_db`` = inf) there and
     downstream; ``attrs["infinite_gain"]`` counts those entries."""
