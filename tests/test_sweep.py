@@ -459,3 +459,42 @@ def test_a_clean_end_spares_the_next_open_its_walk(tmp_path):
     summary = run_sweep(cfg, out, workers=1)
     assert summary.computed == 0 and not stale.exists() and marker.exists()
     assert bool(open_sweep(out).done.all())
+
+
+TIME_STUDY = """
+protocol = "steady"
+[model]
+cf_map = "geometric"
+n = 8
+cf1_hz = 16000
+gamma = 2.0
+mu = -0.08
+[stimulus]
+sup_db = {start = 40, stop = 90, num = 6}
+sup_ratio = [4.0, 0.25]
+probe_oscillator = 4
+[grid]
+probe_db = [15, 50]
+coupling = [0.7, 1.3]
+[run]
+method = "time"
+components = 4
+"""
+
+
+def test_one_result_wherever_the_tasks_run(tmp_path):
+    """A time-domain study (the kind whose local and Dask stores had differed: probe by 8e-10 of itself,
+    n_harmonics and n_steps at some points) gives the same bits in one local worker, in two, and on a Dask
+    cluster whose worker runs two tasks at once in its threads."""
+    from distributed import LocalCluster
+
+    cfg = load(_config(tmp_path, TIME_STUDY))
+    run_sweep(cfg, tmp_path / "one.zarr", workers=1)
+    run_sweep(cfg, tmp_path / "two.zarr", workers=2)
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        run_sweep(cfg, tmp_path / "dask.zarr", scheduler=cluster.scheduler_address)
+    one = _data(tmp_path / "one.zarr")
+    assert bool(one.done.all()) and one.sizes["probe_db"] == 2
+    for other in ("two", "dask"):
+        xr.testing.assert_identical(_data(tmp_path / f"{other}.zarr"), one)
