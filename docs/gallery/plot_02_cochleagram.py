@@ -2,8 +2,8 @@
 A cochleagram of a sound
 ========================
 
-A 1 kHz tone burst (50 dB SPL) over pink noise (40 dB SPL), calibrated in dB SPL, through 60 Greenwood channels (20 Hz - 16 kHz as six
-interleaved chains), its envelope at every place over time (``hopfcochlea.run``).
+A 1 kHz tone burst (50 dB SPL) over pink noise (40 dB SPL) through 60 Greenwood channels (20 Hz - 6 kHz as six
+interleaved chains): the envelope at every place over time (``hopfcochlea.run``).
 """
 
 import hopfcochlea as hc
