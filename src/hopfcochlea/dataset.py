@@ -104,14 +104,15 @@ def two_tone(cochlea: Cochlea, stimulus: TwoTone, wp: float, solved: dict, setti
         "probe_alone": _var(alone_dims, np.abs(alone), "A_j of the probe alone (no suppressor; exact single-tone "
                             "cascade)", AMPLITUDE_UNITS),
     }
-    ds = xr.Dataset(variables)
-    ds["suppression_db"] = xr.apply_ufunc(relative_db, ds.probe_amplitude, ds.probe_alone,
-                                          kwargs={"convention": "amplitude"})
-    ds["suppression_db"].attrs = {"long_name": "20 log10(A_j / A_j of the probe alone); negative = suppressed",
-                                  "units": DB, "convention": CONVENTION_LABEL["amplitude"]}
-    for name, var in diagnostics(solved, (*grid, N), dims).items():
-        ds[name] = var
-    ds = ds.assign_coords(_coords(cochlea, stimulus, wp, K))
+    # broadcast by dimension name (Variables, no alignment): the probe alone against A_j
+    ratio = variables["probe_amplitude"] / variables["probe_alone"].set_dims(
+        dict(zip(dims, (*grid, N), strict=True))).transpose(*dims)
+    variables["suppression_db"] = _var(dims, relative_db(ratio.values, 1.0, "amplitude"),
+                                       "20 log10(A_j / A_j of the probe alone); negative = suppressed", DB,
+                                       convention=CONVENTION_LABEL["amplitude"])
+    variables.update(diagnostics(solved, (*grid, N), dims))
+    # one constructor: assigning variables one by one merged (and copied) the whole Dataset each time
+    ds = xr.Dataset(variables, coords=_coords(cochlea, stimulus, wp, K))
     ds.attrs.update(cochlea.attrs())
     ds.attrs.update(stimulus.attrs())
     ds.attrs.update(settings)
@@ -148,13 +149,12 @@ def _coords(cochlea: Cochlea, stimulus: TwoTone, wp: float, K: int) -> dict:
 def tones(cochlea: Cochlea, stim: Tones, response: np.ndarray, solved: dict, settings: dict) -> xr.Dataset:
     """Dataset of a sum of tones: ``response`` / ``amplitude`` over (tone, oscillator), status, diagnostics."""
     dims = ("tone", "oscillator")
-    ds = xr.Dataset({
+    variables = {
         "response": _var(dims, response, "complex response of z_j at each tone frequency (lab frame)",
                          AMPLITUDE_UNITS),
         "amplitude": _var(dims, np.abs(response), "|response|", AMPLITUDE_UNITS),
-    })
-    for name, var in diagnostics(solved, (cochlea.n,), ("oscillator",)).items():
-        ds[name] = var
+        **diagnostics(solved, (cochlea.n,), ("oscillator",)),
+    }
     coords = {
         "tone": ("tone", np.arange(stim.n_tones), {"long_name": "tone index", "units": "1"}),
         "tone_rad_s": ("tone", stim.freq_rad_s, {"units": RAD_S, "long_name": "tone frequency"}),
@@ -163,7 +163,7 @@ def tones(cochlea: Cochlea, stim: Tones, response: np.ndarray, solved: dict, set
         "tone_phase_rad": ("tone", stim.phase_rad, {"units": "rad", "long_name": "tone phase phi_k"}),
     }
     coords.update(cochlea.coords())
-    ds = ds.assign_coords({k: xr.Variable(d, v, a) for k, (d, v, a) in coords.items()})
+    ds = xr.Dataset(variables, coords={k: xr.Variable(d, v, a) for k, (d, v, a) in coords.items()})
     ds.attrs.update(cochlea.attrs())
     ds.attrs.update(settings)
     ds.attrs["hopfcochlea_version"] = __version__
