@@ -144,7 +144,7 @@ def test_attributes_describe_the_user_s_cochlea():
     assert tc.attrs["n_oscillators"] == 30 and tc.attrs["probe_oscillator"] == 14
     assert "graph" in tc.attrs["topology"] and "coordinate" not in tc.attrs["topology"]
     np.testing.assert_array_equal(tc.attrs["feeds"], np.maximum(np.arange(30) - 3, -1) + 1)
-    np.testing.assert_allclose(tc.attrs["cf_hz"], c.cf_hz, rtol=1e-15)
+    np.testing.assert_allclose(tc.attrs["oscillator_cf_hz"], c.cf_hz, rtol=1e-15)
     assert tc.attrs["probe_hz"] == pytest.approx(c.cf_hz[13], rel=1e-15)
     assert hc.suppression_tuning(Cochlea.paper(), sup_ratio=[2.0]).attrs["n_oscillators"] == 10
     varied = Cochlea.geometric(10, 1e5, 2, np.linspace(-0.05, -0.1, 10), 1)
@@ -152,14 +152,15 @@ def test_attributes_describe_the_user_s_cochlea():
 
 
 def test_growth_slopes_are_called_what_they_are():
-    """The slopes are finite differences over the grid: on a coarse grid a secant (1.61 where the derivative is
-    2), on a fine one the low-level derivative, 2 dB/dB (2f1-f2 grows as a1^2 a2)."""
+    """The slopes are finite differences over the grid, and say so: on a coarse grid far from the derivative
+    (1.61 at L1 = 40 on [0, 40, 70]), on a fine one the low-level derivative, 2 dB/dB (2f1-f2 grows as a1^2 a2)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         c = Cochlea.greenwood(30, 100, 10000, chains=3)
     ds = hc.distortion(c, 14, l1_db=[0.0, 40.0, 70.0], l2_db=[0.0])
     name = ds.slope_l1.attrs["long_name"]
-    assert "secant" in name and "derivative at the point" in name
+    assert "finite difference" in name and "not the derivative at the point" in name
+    assert abs(float(ds.slope_l1.sel(dp="2f1-f2", oscillator=14, l1_db=40.0).squeeze()) - 2.0) > 0.2
     fine = hc.distortion(c, 14, l1_db=[-0.01, 0.0, 0.01], l2_db=[0.0])
     assert float(fine.slope_l1.sel(dp="2f1-f2", oscillator=14, l1_db=0.0).squeeze()) == pytest.approx(2.0, abs=1e-3)
 
@@ -176,7 +177,50 @@ def test_mu_zero_warns_and_reports_an_infinite_gain():
     assert g.attrs["infinite_gain"] == 7
 
 
+def test_best_f2_f1_where_the_lowest_ratio_needs_more_harmonics():
+    """Equal primaries at 65-75 dB: at f2/f1 = 1.02 the state needs more than 256 harmonics (the review found
+    finite, wrong best ratios there). Solved again with more, every point converges; 2f1-f2 falls from the
+    lowest ratio on (scipy's bounded minimiser on ``steady_state`` with 1024 harmonics finds the end), so there
+    is no maximum inside the range: NaN, both the ratio and its level."""
+    c = Cochlea.paper()
+    ds = hc.distortion(c, 5, f2_f1=np.linspace(1.02, 1.2, 5), l2_db=[70.0], paradigm="equal")
+    assert int((ds.status != 0).sum()) == 0
+    assert np.isnan(ds.best_f2_f1.values).all() and np.isnan(ds.best_dp_db.values).all()
+    w2 = float(c.cf_rad_s[4])
+
+    def dp(r):
+        st = hc.TwoTone(70.0, 70.0, r, probe_rad_s=w2 / r)
+        return float(np.abs(hc.steady_state(c, st, max_harmonics=1024).spectrum.sel(component=-1, oscillator=5)))
+
+    ref = minimize_scalar(lambda r: -dp(r), bounds=(1.02, 1.065), method="bounded", options={"xatol": 1e-5})
+    assert ref.x < 1.0201
+    assert float(ds.dp_db.sel(dp="2f1-f2", oscillator=5).isel(f2_f1=0).squeeze()) == pytest.approx(
+        20 * np.log10(dp(1.02) / 1e-4), abs=1e-8)
+
+
+def test_a_threshold_below_the_range_searched_is_not_reported():
+    """With min_db = 30 the criterion is already exceeded at the first level (the threshold is 23.508 dB SPL,
+    below the range): NaN with status below_min, not min_db with status ok."""
+    tc = hc.suppression_tuning(Cochlea.paper(), sup_ratio=[2.0], min_db=30)
+    assert np.isnan(float(tc.threshold_db[0]))
+    assert tc.status.attrs["flag_meanings"].split()[int(tc.status[0])] == "below_min"
+    assert float(hc.suppression_tuning(Cochlea.paper(), sup_ratio=[2.0]).threshold_db[0]) == pytest.approx(
+        23.508, abs=1e-3)
+
+
 @pytest.mark.parametrize("call, name", [
+    (lambda: hc.distortion(Cochlea.paper(), 5, f2_f1=1.2 + 0j), "f2_f1"),
+    (lambda: hc.distortion(Cochlea.paper(), 5, l1_db=[40 + 1j], l2_db=[40]), "l1_db"),
+    (lambda: hc.suppression_tuning(Cochlea.paper(), sup_ratio=[2 + 1j]), "sup_ratio"),
+    (lambda: hc.suppression_tuning(Cochlea.paper(), criterion_db=1j), "criterion_db"),
+    (lambda: hc.suppression_tuning(Cochlea.paper(), probe_db=[30, 40]), "probe_db"),
+    (lambda: hc.characterize(Cochlea.paper(), 5, criterion_db=1j), "criterion_db"),
+    (lambda: hc.characterize(Cochlea.paper(), 5, fit_db=(40,)), "fit_db"),
+    (lambda: hc.characterize(Cochlea.paper(), 5, freq_hz=np.linspace(500, 2000, 50) + 0j), "freq_hz"),
+    (lambda: hc.small_signal_gain(Cochlea.paper(), [1000 + 1j]), "freq_hz"),
+    (lambda: hc.single_tone_response(Cochlea.paper(), freq_hz=994.7, level_db=[1j]), "level_db"),
+    (lambda: Cochlea.from_hz("1000"), "cf_hz"),
+    (lambda: hc.steady_state(Cochlea.paper(), hc.TwoTone(30, 60, 8), max_harmonics=8.5), "max_harmonics"),
     (lambda: hc.Waveform.noise(60, 1 / 44100, 44100, color="pink"), "duration_s"),
     (lambda: hc.suppression_tuning(Cochlea.paper(), scan_step_db=0), "scan_step_db"),
     (lambda: hc.suppression_tuning(Cochlea.paper(), scan_step_db=-5), "scan_step_db"),

@@ -13,7 +13,7 @@ import numpy as np
 import xarray as xr
 from numpy.typing import ArrayLike
 
-from .errors import InputError, SelfOscillationError
+from .errors import InputError, SelfOscillationError, reals
 from .model import Cochlea
 from .solvers.single_tone import single_tone_cascade
 from .units import AMPLITUDE_UNITS, HZ, LEVEL_UNITS, RAD_S, db_spl_to_amplitude
@@ -33,11 +33,11 @@ def single_tone_response(cochlea: Cochlea, freq_rad_s: ArrayLike | None = None, 
     if level_db is None:
         raise InputError("level_db: give the tone level(s) in dB SPL")
     if freq_hz is not None:
-        freq_rad_s = 2.0 * np.pi * np.asarray(freq_hz, dtype=float)
+        freq_rad_s = 2.0 * np.pi * reals("freq_hz", freq_hz)
     if cochlea.self_oscillating:
         raise SelfOscillationError("mu > 0: a self-oscillating oscillator has no unique single-tone steady state")
-    w = np.asarray(freq_rad_s, dtype=float)
-    lev = np.asarray(level_db, dtype=float)
+    w = reals("freq_rad_s", freq_rad_s)
+    lev = reals("level_db", level_db)
     if not (np.all(np.isfinite(w)) and np.all(w > 0)):
         raise InputError("freq_rad_s: every frequency must be finite and positive")
     if not np.all(np.isfinite(lev)):

@@ -63,10 +63,10 @@ def small_signal_gain(cochlea, freq_hz: ArrayLike):
     downstream; ``attrs["infinite_gain"]`` counts those entries."""
     import xarray as xr
 
-    from .errors import InputError
+    from .errors import InputError, reals
     from .units import DB, HZ, RAD_S
 
-    f = np.atleast_1d(np.asarray(freq_hz, dtype=float))
+    f = np.atleast_1d(reals("freq_hz", freq_hz))
     if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
         raise InputError("freq_hz: need finite positive frequencies")
     T = transfer(cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, cochlea.feeds, 2 * np.pi * f)

@@ -99,6 +99,9 @@ class Cochlea:
         fe = feeds.astype(np.int64)
         fe.setflags(write=False)
         object.__setattr__(self, "feeds", fe)
+        if kappa == 0.0 and np.any(fe >= 0):
+            warnings.warn("Cochlea: coupling 0: only the oscillators driven by the input itself respond; the others "
+                          "receive nothing", UserWarning, stacklevel=3)
         if np.any(mu == 0) and np.all(mu <= 0):
             at = ", ".join(str(k + 1) for k in np.flatnonzero(mu == 0)[:8]) + (", ..." if np.sum(mu == 0) > 8 else "")
             warnings.warn(
@@ -163,7 +166,7 @@ class Cochlea:
     @classmethod
     def from_hz(cls, cf_hz: ArrayLike, mu: ArrayLike = -0.05, coupling: float = 1.0) -> Cochlea:
         """Chain from CFs given in Hz (stored in rad/s), base (highest CF) first."""
-        return cls(cf_rad_s=2.0 * np.pi * np.asarray(cf_hz, dtype=float), mu=mu, coupling=coupling)
+        return cls(cf_rad_s=2.0 * np.pi * reals("cf_hz", cf_hz), mu=mu, coupling=coupling)
 
     @classmethod
     def paper(cls) -> Cochlea:
@@ -190,8 +193,10 @@ class Cochlea:
         """The sub-cochlea of ``oscillator`` (1-based) and the oscillators feeding it (one chain, in order) and its
         index there. Solvers use it; results describe ``self``, never the sub-cochlea."""
         keep = self.path(oscillator)
-        sub = Cochlea(cf_rad_s=self.cf_rad_s[keep], mu=self.mu[keep], coupling=self.coupling,
-                      feeds=np.arange(-1, keep.size - 1))
+        with warnings.catch_warnings():  # what it would warn of, the user's cochlea has warned of already
+            warnings.simplefilter("ignore", UserWarning)
+            sub = Cochlea(cf_rad_s=self.cf_rad_s[keep], mu=self.mu[keep], coupling=self.coupling,
+                          feeds=np.arange(-1, keep.size - 1))
         return sub, int(keep.size)
 
     def require_input(self, oscillator: int, name: str = "oscillator") -> None:
@@ -235,8 +240,8 @@ class Cochlea:
 
     def attrs(self, coords: bool = True) -> dict:
         """Model parameters as netCDF-safe attributes. Per-oscillator values are in :meth:`coords`; a result
-        without them (``coords=False``: a summary of one place) carries ``mu``, ``cf_hz`` and ``feeds`` (1-based,
-        0 = the input) as attribute arrays instead."""
+        without them (``coords=False``: a summary of one place) carries ``mu`` (where it varies),
+        ``oscillator_cf_hz`` (every CF) and ``feeds`` (1-based, 0 = the input) as attribute arrays instead."""
         uniform = np.ptp(self.mu) == 0
         chain = np.array_equal(self.feeds, np.arange(-1, self.n - 1))
         out = {
@@ -250,9 +255,8 @@ class Cochlea:
                 "feed-forward graph (see the feeds coordinate)" if coords else "feed-forward graph (see feeds)"),
         }
         if not coords:
-            out["cf_hz"] = self.cf_hz.copy()
-            if not chain:
-                out["feeds"] = (self.feeds + 1).astype(np.int64)
+            out["oscillator_cf_hz"] = self.cf_hz.copy()
+            out["feeds"] = (self.feeds + 1).astype(np.int64)
         return out
 
     def coords(self) -> dict:

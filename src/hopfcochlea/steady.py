@@ -37,6 +37,9 @@ METHODS = ("auto", "hb", "time")
 STABILITY = {"none": 0, "bound": 1, "hill": 2}
 #: Largest number of harmonics harmonic balance may use per oscillator (default of ``max_harmonics``).
 HB_MAX_HARMONICS = 256
+#: The budget with which the protocols solve again the points that fail at HB_MAX_HARMONICS (loud, nearly equal
+#: tones: the paper chain's 100 dB probe beside an equal suppressor needs 512, at 110 dB 768).
+HB_RETRY_HARMONICS = 1024
 HB_MIN_HARMONICS = 4
 #: Harmonics kept in the output of the time-domain engine.
 TD_HARMONICS = 16
@@ -118,7 +121,7 @@ def _options(stimulus, method: str, rtol: float, stability: str, max_time_s, max
         raise InputError(f"max_time_s: must be finite and positive, got {max_time_s!r}")
     k_min = HB_MIN_HARMONICS if min_harmonics is None else min_harmonics
     k_max = HB_MAX_HARMONICS if max_harmonics is None else max_harmonics
-    if not (1 <= int(k_min) <= int(k_max) <= 1024):
+    if int(k_min) != k_min or int(k_max) != k_max or not (1 <= int(k_min) <= int(k_max) <= 1024):
         raise InputError("min_harmonics/max_harmonics: need 1 <= min_harmonics <= max_harmonics <= 1024")
     return Options(path, float(rtol), stability, float(max_time_s), int(k_min), int(k_max), bool(verify_harmonics),
                    bool(verify_step))
@@ -218,13 +221,15 @@ def search_stability(cochlea: Cochlea) -> str:
 
 def solve_points(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarray, g: np.ndarray,
                  method: str = "hb", stability: str = "bound", components: ArrayLike | None = None,
-                 max_harmonics: int | None = None) -> dict:
+                 max_harmonics: int | None = None, retry_harmonics: int | None = None) -> dict:
     """Two-tone steady states at arbitrary points (1-D ``wp``, ``D = w_s - w_p``, complex ``f``, ``g``), not a
     grid: for protocols that search (root finding over level and frequency at once). The arrays of
     :func:`solve_two_tone`, per (point, oscillator); ``stability="none"`` skips the contraction bound (a search
     whose intermediate points are not reported). With ``components`` (harmonic numbers n; harmonic balance)
     ``spectrum`` holds only those, (point, oscillator, len(components)), and a large grid never holds every
-    oscillator's full spectrum at once. ``max_harmonics``: harmonic balance's budget (default 256, at most 1024)."""
+    oscillator's full spectrum at once. ``max_harmonics``: harmonic balance's budget (default 256, at most 1024);
+    ``retry_harmonics``: the points at which some oscillator failed are solved again with that budget (loud,
+    nearly equal tones need more than 256 harmonics; ``components`` required, so that the rows merge)."""
     require_quiescent(cochlea)
     opts = _options(TwoTone(0.0, 0.0, 2.0), method, 1e-6, stability, None, max_harmonics, None, False, False)
     if components is not None:
@@ -233,8 +238,18 @@ def solve_points(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarray,
             raise InputError("components: need a 1-D list of integer harmonic numbers, and harmonic balance "
                              "(method='hb') to select them")
     arrays = [np.ravel(np.asarray(v)) for v in (wp, D, f, g)]
-    return solve_two_tone(cochlea, *(a.astype(float) for a in arrays[:2]), *arrays[2:], opts,
-                          components=None if components is None else np.asarray(components, dtype=np.int64))
+    comps = None if components is None else np.asarray(components, dtype=np.int64)
+    out = solve_two_tone(cochlea, *(a.astype(float) for a in arrays[:2]), *arrays[2:], opts, components=comps)
+    bad = np.flatnonzero((out["status"] != OK).any(axis=1))
+    if retry_harmonics is not None and comps is not None and bad.size and int(retry_harmonics) > opts.k_max:
+        B = out["status"].shape[0]
+        again = solve_points(cochlea, *(np.broadcast_to(a, (B,))[bad] for a in arrays), method, stability, comps,
+                             int(retry_harmonics))
+        for key, value in out.items():
+            if isinstance(value, np.ndarray) and value.shape[:1] == (B,):
+                value[bad] = again[key]
+        out["K"] = max(out["K"], again["K"])
+    return out
 
 
 def solve_two_tone(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarray, g: np.ndarray, opts: Options,

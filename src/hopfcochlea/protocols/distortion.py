@@ -9,8 +9,8 @@ Primaries ``f1 < f2``: f2 at the CF of ``f2_oscillator``, ``f1 = f2 / (f2/f1)``.
 
 The levels form an L1 x L2 grid, or follow a paradigm of L2 (``PARADIGMS``): equal levels, L1 = L2 + 10, or
 the "scissors" rule L1 = 0.4 L2 + 39 (Kummer, Janssen & Arnold 1998, J. Acoust. Soc. Am. 103:3431). Growth
-slopes are finite differences over the user's level grid (``numpy.gradient``: centred between neighbouring
-levels, one-sided at the ends; dB/dB, amplitude convention): secants, which equal the derivative only where
+slopes are finite differences over the user's level grid (``numpy.gradient``: second-order differences of the
+neighbouring levels, one-sided at the ends; dB/dB, amplitude convention), which equal the derivative only where
 the grid is fine (use a dense grid, or :func:`hopfcochlea.theory.fit_slope_db` over a stated range). The f2/f1
 ratio that maximises 2f1-f2 at the f2 place is found, for each level, by golden-section search between the
 neighbours of the grid's best ratio (not read off the grid; an end of the range and its neighbour where the
@@ -24,10 +24,10 @@ import xarray as xr
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
-from ..errors import InputError
+from ..errors import InputError, reals
 from ..model import Cochlea
 from ..status import OK, flag_attrs
-from ..steady import search_stability, solve_points
+from ..steady import HB_RETRY_HARMONICS, search_stability, solve_points
 from ..units import AMPLITUDE_UNITS, HZ, LEVEL_UNITS, amplitude_to_db_spl, db_spl_to_amplitude
 
 #: L1 as a function of L2 for the common paradigms (dB SPL).
@@ -40,7 +40,7 @@ _GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
 
 
 def _levels(name: str, value: ArrayLike) -> np.ndarray:
-    a = np.atleast_1d(np.asarray(value, float))
+    a = np.atleast_1d(reals(name, value))
     if a.ndim != 1 or a.size == 0 or not np.all(np.isfinite(a)):
         raise InputError(f"{name}: need a non-empty list of finite levels (dB SPL)")
     if np.any(np.diff(a) <= 0):
@@ -62,11 +62,12 @@ def dp_labels(orders: int) -> tuple[list[str], np.ndarray]:
 def _solve(cochlea: Cochlea, w2: float, ratio: np.ndarray, l1: np.ndarray, l2: np.ndarray,
            components: np.ndarray) -> dict:
     """Harmonic balance at the points (equal 1-D arrays of f2/f1, L1, L2), keeping the spectrum's
-    ``components`` only; the stability bound only where mu = 0 somewhere (``search_stability``)."""
+    ``components`` only; the stability bound only where mu = 0 somewhere (``search_stability``); points that fail
+    at 256 harmonics solved again with ``steady.HB_RETRY_HARMONICS``."""
     w1 = w2 / ratio
     return solve_points(cochlea, w1, w2 - w1, np.asarray(db_spl_to_amplitude(l1), complex),
                         np.asarray(db_spl_to_amplitude(l2), complex), stability=search_stability(cochlea),
-                        components=components)
+                        components=components, retry_harmonics=HB_RETRY_HARMONICS)
 
 
 def _best_ratio(cochlea: Cochlea, w2: float, lo: np.ndarray, hi: np.ndarray, l1: np.ndarray,
@@ -75,10 +76,14 @@ def _best_ratio(cochlea: Cochlea, w2: float, lo: np.ndarray, hi: np.ndarray, l1:
     point at once. Returns the ratio and the DP amplitude there (NaN where the solver failed)."""
     j = cochlea.n - 1
 
+    failed = np.zeros(np.shape(l1), bool)  # a point whose search met a failed solve has no answer
+
     def dp(x: np.ndarray) -> np.ndarray:
+        nonlocal failed
         out = _solve(cochlea, w2, np.exp(x), l1, l2, np.array([-1]))  # 2f1-f2
-        a = np.abs(out["spectrum"][:, j, 0])
-        return np.where(out["status"][:, j] == OK, a, -np.inf)
+        good = out["status"][:, j] == OK
+        failed = failed | ~good
+        return np.where(good, np.abs(out["spectrum"][:, j, 0]), -np.inf)
 
     a, b = np.log(lo), np.log(hi)
     c, d = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
@@ -93,7 +98,8 @@ def _best_ratio(cochlea: Cochlea, w2: float, lo: np.ndarray, hi: np.ndarray, l1:
                         np.where(left, fc, fnew))
     x = 0.5 * (a + b)
     best = dp(x)
-    return np.exp(x), np.where(np.isfinite(best), best, np.nan)
+    failed = failed | ~np.isfinite(best)
+    return np.where(failed, np.nan, np.exp(x)), np.where(failed, np.nan, best)
 
 
 def arguments(cochlea: Cochlea, f2_oscillator: int, f2_f1: ArrayLike, l1_db: ArrayLike | None,
@@ -104,7 +110,7 @@ def arguments(cochlea: Cochlea, f2_oscillator: int, f2_f1: ArrayLike, l1_db: Arr
     if not 1 <= int(f2_oscillator) <= cochlea.n or int(f2_oscillator) != f2_oscillator:
         raise InputError(f"f2_oscillator: need an integer in 1..{cochlea.n}, got {f2_oscillator!r}")
     cochlea.require_input(int(f2_oscillator), "f2_oscillator")
-    r = np.atleast_1d(np.asarray(f2_f1, float))
+    r = np.atleast_1d(reals("f2_f1", f2_f1))
     if r.ndim != 1 or r.size == 0 or not np.all(np.isfinite(r)) or np.any(r <= 1.0):
         raise InputError("f2_f1: need finite ratios f2/f1 > 1")
     if np.any(np.diff(r) <= 0):
@@ -149,7 +155,7 @@ def distortion(cochlea: Cochlea, f2_oscillator: int = 5, f2_f1: ArrayLike = 1.2,
     ``l1_db`` a coordinate along it), ``dp`` and ``oscillator``: complex ``dp_response``, ``dp_amplitude``,
     ``dp_db`` (20 log10 |c| / 1e-4: dB re the amplitude of a 0 dB SPL tone), the growth slopes ``slope_l1``,
     ``slope_l2`` (dB/dB; with a paradigm ``slope_paradigm``, along it; finite differences over the level grid,
-    i.e. secants between neighbouring grid levels, not derivatives), the primaries
+    not derivatives: ``numpy.gradient`` of ``dp_db`` over the grid), the primaries
     ``f1_amplitude``/``f2_amplitude`` and the solver ``status``.
     """
     paradigm = None if paradigm == "grid" else paradigm
@@ -176,7 +182,8 @@ def distortion(cochlea: Cochlea, f2_oscillator: int = 5, f2_f1: ArrayLike = 1.2,
             continue
         key = f"slope_{name}" if paradigm is None else "slope_paradigm"  # along a paradigm L1 moves with L2
         axis = dims.index(f"{name}_db")
-        slopes[key] = (np.gradient(db, lev, axis=axis) if lev.size >= 2 else np.full(db.shape, np.nan))
+        with np.errstate(invalid="ignore"):  # -inf - -inf where a place receives nothing: NaN, not a warning
+            slopes[key] = (np.gradient(db, lev, axis=axis) if lev.size >= 2 else np.full(db.shape, np.nan))
     status = out["status"].reshape(shape)
     f1 = np.abs(spec[:, :, comps.size]).reshape(shape)
     f2 = np.abs(spec[:, :, comps.size + 1]).reshape(shape)
@@ -189,9 +196,9 @@ def distortion(cochlea: Cochlea, f2_oscillator: int = 5, f2_f1: ArrayLike = 1.2,
          **{k: (dims, v, {"units": "dB/dB", "long_name": ("growth with L2 along the paradigm (L1 moving with "
                                                          "L2)" if k == "slope_paradigm" else
                                                          f"growth with {k[-2:].upper()}, the other level fixed")
-                          + ": finite difference of dp_db over the level grid (numpy.gradient: centred between "
-                          "the neighbouring grid levels, one-sided at the ends), a secant, not the derivative at "
-                          "the point (amplitude convention)"})
+                          + ": finite difference of dp_db over the level grid (numpy.gradient: second-order "
+                          "differences of the neighbouring grid levels, one-sided at the ends), not the derivative "
+                          "at the point (amplitude convention)"})
             for k, v in slopes.items()},
          "f1_amplitude": ((*dims[:-2], "oscillator"), f1, {**amp_attrs, "long_name": "|response at f1|"}),
          "f2_amplitude": ((*dims[:-2], "oscillator"), f2, {**amp_attrs, "long_name": "|response at f2|"}),
@@ -226,9 +233,11 @@ def _optimal(cochlea: Cochlea, j2: int, w2: float, r: np.ndarray, ds: xr.Dataset
     a = ds.dp_amplitude.sel(dp="2f1-f2").isel(oscillator=j2 - 1).values.reshape(r.size, -1)
     ok = (ds.status.isel(oscillator=j2 - 1).values == OK).reshape(r.size, -1)
     k = np.argmax(np.where(ok & np.isfinite(a), a, -np.inf), axis=0)
+    # a failed grid point in the bracket (or at an end) leaves the maximum undetermined: no answer there
+    gap = ~ok[np.maximum(k - 1, 0), np.arange(k.size)] | ~ok[np.minimum(k + 1, r.size - 1), np.arange(k.size)]
     # the bracket: the grid's best ratio and its neighbours; at an end of the grid the maximum may still lie
     # between the end and its neighbour, so that interval is searched too
-    found = (ok & np.isfinite(a)).any(axis=0)
+    found = (ok & np.isfinite(a)).any(axis=0) & ~gap & ok[0] & ok[-1]
     best_r = np.full(pl1.size, np.nan)
     best_a = np.full(pl1.size, np.nan)
     if found.any():

@@ -34,7 +34,8 @@ def level_db(cochlea: Cochlea, oscillator: int, freq_hz: np.ndarray, criterion_d
     1e-4) at ``freq_hz``; ``inf`` where no input reaches the place."""
     a = single_tone_inverse(cochlea.cf_rad_s, cochlea.mu, cochlea.coupling, cochlea.feeds, oscillator,
                             2 * np.pi * np.asarray(freq_hz, float), REFERENCE_AMPLITUDE * 10 ** (criterion_db / 20))
-    return np.asarray(amplitude_to_db_spl(a))
+    with np.errstate(over="ignore"):  # far from CF the level overflows to inf: no level evokes the criterion
+        return np.asarray(amplitude_to_db_spl(a))
 
 
 def response_db(cochlea: Cochlea, oscillator: int, freq_hz: np.ndarray, level: np.ndarray) -> np.ndarray:

@@ -22,7 +22,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 from numpy.typing import ArrayLike
 
-from ..errors import InputError
+from ..errors import InputError, reals
 from ..model import Cochlea
 from ..theory import fit_slope
 from ..units import HZ, LEVEL_UNITS
@@ -134,15 +134,20 @@ def characterize(cochlea: Cochlea, oscillator: int, criterion_db: float = 40.0, 
     """
     if not 1 <= int(oscillator) <= cochlea.n or int(oscillator) != oscillator:
         raise InputError(f"oscillator: need an integer in 1..{cochlea.n}, got {oscillator!r}")
-    if not np.isfinite(criterion_db):
-        raise InputError(f"criterion_db: must be finite, got {criterion_db!r}")
-    if not np.isfinite(max_db):
-        raise InputError(f"max_db: must be finite, got {max_db!r}")
+    criterion_db, max_db = reals("criterion_db", criterion_db), reals("max_db", max_db)
+    if criterion_db.ndim or not np.isfinite(criterion_db):
+        raise InputError(f"criterion_db: need one finite level (dB re 1e-4), got {criterion_db!r}")
+    if max_db.ndim or not np.isfinite(max_db):
+        raise InputError(f"max_db: need one finite level (dB SPL), got {max_db!r}")
+    fit = reals("fit_db", fit_db)
+    if fit.shape != (2,) or not np.all(np.isfinite(fit)) or fit[0] >= fit[1]:
+        raise InputError(f"fit_db: need two increasing finite levels (dB SPL), got {fit_db!r}")
+    fit_db, criterion_db, max_db = (float(fit[0]), float(fit[1])), float(criterion_db), float(max_db)
     j = int(oscillator)
     cochlea.require_input(j)
     cf = float(cochlea.cf_hz[j - 1])
-    f = default_axis(cochlea, j, criterion_db) if freq_hz is None else np.asarray(freq_hz, float)
-    lev = np.arange(0.0, 101.0, 1.0) if levels_db is None else np.asarray(levels_db, float)
+    f = default_axis(cochlea, j, float(criterion_db)) if freq_hz is None else reals("freq_hz", freq_hz)
+    lev = np.arange(0.0, 101.0, 1.0) if levels_db is None else reals("levels_db", levels_db)
     if f.ndim != 1 or f.size < 3 or not np.all(np.isfinite(f)) or np.any(f <= 0) or np.any(np.diff(f) <= 0):
         raise InputError("freq_hz: need at least 3 increasing positive frequencies")
     if lev.ndim != 1 or lev.size < 2 or not np.all(np.isfinite(lev)) or np.any(np.diff(lev) <= 0):

@@ -22,10 +22,10 @@ from matplotlib.ticker import NullFormatter
 from numpy.typing import ArrayLike
 
 from ..dataset import probe_alone
-from ..errors import InputError
+from ..errors import InputError, reals
 from ..model import Cochlea
 from ..status import OK
-from ..steady import search_stability, solve_points
+from ..steady import HB_RETRY_HARMONICS, search_stability, solve_points
 from ..stimulus import TwoTone
 from ..units import CONVENTION_LABEL, HZ, LEVEL_UNITS, RAD_S, amplitude_to_db_spl, db_factor, db_spl_to_amplitude
 from .single_tone import iso_response
@@ -40,34 +40,32 @@ class TuningStatus(IntEnum):
     NO_THRESHOLD = 1
     #: harmonic balance did not converge at a level the search needed.
     SOLVER_FAILED = 2
-
-
-#: Harmonic budget of the retry where 256 harmonics do not suffice (loud, nearly equal tones).
-RETRY_HARMONICS = 1024
+    #: the criterion is already reached at ``min_db``, the lowest level searched: the threshold lies below it.
+    BELOW_MIN = 3
 
 
 def _suppression(cochlea: Cochlea, wp: float, f: complex, j: int, alone: float, ratio: np.ndarray,
                  level: np.ndarray, factor: float) -> tuple[np.ndarray, np.ndarray]:
     """S and solver success at the (ratio, level) pairs (equal 1-D arrays): one harmonic-balance batch of the
     probe component only; the stability bound only where mu = 0 somewhere (``search_stability``). Points that
-    fail at the default 256 harmonics are solved again with ``RETRY_HARMONICS``."""
-    def solve(idx: np.ndarray, k_max: int | None) -> tuple[np.ndarray, np.ndarray]:
-        out = solve_points(cochlea, np.full(idx.size, wp), (ratio[idx] - 1.0) * wp, np.full(idx.size, f, complex),
-                           np.asarray(db_spl_to_amplitude(level[idx]), complex).reshape(idx.shape),
-                           stability=search_stability(cochlea), components=[0], max_harmonics=k_max)
-        return np.abs(out["spectrum"][:, j - 1, 0]), out["status"][:, j - 1] == OK
-
-    ratio, level = np.asarray(ratio, float).ravel(), np.broadcast_to(np.asarray(level, float), ratio.shape).ravel()
-    a, ok = solve(np.arange(ratio.size), None)
-    bad = np.flatnonzero(~ok)
-    if bad.size:
-        a[bad], ok[bad] = solve(bad, RETRY_HARMONICS)
+    fail at the default 256 harmonics are solved again with ``steady.HB_RETRY_HARMONICS``."""
+    out = solve_points(cochlea, np.full(ratio.size, wp), (ratio - 1.0) * wp, np.full(ratio.size, f, complex),
+                       np.asarray(db_spl_to_amplitude(level), complex).reshape(ratio.shape),
+                       stability=search_stability(cochlea), components=[0], retry_harmonics=HB_RETRY_HARMONICS)
+    a, ok = np.abs(out["spectrum"][:, j - 1, 0]), out["status"][:, j - 1] == OK
     with np.errstate(divide="ignore"):
         return factor * np.log10(a / alone), ok
 
 
 #: The lowest suppressor level the threshold search starts from (dB SPL).
 MIN_DB = -20.0
+
+
+def _scalar(name: str, value) -> float:
+    a = reals(name, value)
+    if a.ndim != 0:
+        raise InputError(f"{name}: need one number, got shape {a.shape}")
+    return float(a)
 
 
 def arguments(cochlea: Cochlea, probe_db: float, probe_oscillator: int, criterion_db: float,
@@ -78,9 +76,13 @@ def arguments(cochlea: Cochlea, probe_db: float, probe_oscillator: int, criterio
     if sup_ratio is None:  # 0.1..10 in 101 log steps, without the middle one (r = 1 is the probe itself)
         r = np.delete(np.geomspace(0.1, 10.0, 101), 50)
     else:
-        r = np.atleast_1d(np.asarray(sup_ratio, float))
+        r = np.atleast_1d(reals("sup_ratio", sup_ratio))
     if r.ndim != 1 or r.size == 0 or not np.all(np.isfinite(r)) or np.any(r <= 0) or np.any(r == 1.0):
         raise InputError("sup_ratio: need positive finite ratios other than 1")
+    criterion_db, probe_db, max_db, min_db, scan_step_db, growth_span_db = (
+        _scalar(n, v) for n, v in (("criterion_db", criterion_db), ("probe_db", probe_db), ("max_db", max_db),
+                                   ("min_db", min_db), ("scan_step_db", scan_step_db),
+                                   ("growth_span_db", growth_span_db)))
     if not (np.isfinite(criterion_db) and 0 < criterion_db < 60):
         raise InputError(f"criterion_db: need a criterion above 0 and below 60 dB, got {criterion_db!r}")
     if not np.isfinite(probe_db):
@@ -177,8 +179,10 @@ def suppression_tuning(cochlea: Cochlea, probe_db: float = 30.0, probe_oscillato
         x_prev[live[good]] = x[good]
         live = live[~done & ~failed[live]]
     failed[live] = True  # not converged within the iterations
-    threshold = np.where(has, np.where(closed, estimate, grid[first]), np.nan)
+    below_min = has & (first == 0)  # reached at the first level searched: the threshold is somewhere below
+    threshold = np.where(closed & ~below_min, estimate, np.nan)
     status[has] = int(TuningStatus.OK)
+    status[below_min] = int(TuningStatus.BELOW_MIN)
     status[failed] = int(TuningStatus.SOLVER_FAILED)
     threshold[failed] = np.nan
     # 3. growth rate over the span above threshold
@@ -199,7 +203,8 @@ def suppression_tuning(cochlea: Cochlea, probe_db: float = 30.0, probe_oscillato
                                                     "units": "1"}),
          "excitatory_db": ("sup_ratio", excitatory, {"long_name": "level of a single tone at the suppressor "
                                                      "frequency that evokes the probe-alone response at the probe "
-                                                     "place (iso-response tuning curve)", "units": LEVEL_UNITS}),
+                                                     "place (iso-response tuning curve; NaN: above "
+                                                     f"{max(max_db, 160.0):g} dB SPL)", "units": LEVEL_UNITS}),
          "status": ("sup_ratio", status.astype(np.int8), {
              "long_name": "threshold search status", "flag_values": np.array([int(s) for s in TuningStatus], np.int8),
              "flag_meanings": " ".join(s.name.lower() for s in TuningStatus), "units": "1"}),
