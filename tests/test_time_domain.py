@@ -264,3 +264,16 @@ def test_one_result_whatever_the_core_count(monkeypatch):
             res.append(steady_state(c, st, method="time", strict=False))
         for name in ("spectrum", "n_harmonics", "n_steps", "simulated_time_s", "status"):
             assert np.array_equal(res[0][name].values, res[1][name].values, equal_nan=True), (kappa, name)
+
+
+def test_dp_growth_in_the_time_domain_needs_only_the_place():
+    """The distortion-product growth read at the probe place solves that place and the oscillators feeding it
+    (the time domain could not settle the apical oscillator 10 within its 30 s budget at 68 dB, which failed
+    ``reproduce --method time`` once the budget was kept); it agrees with harmonic balance to 1e-6."""
+    from hopfcochlea.experiments import dp_growth
+
+    td = dp_growth.compute(levels_db=[30.0, 68.0], method="time")
+    hb = dp_growth.compute(levels_db=[30.0, 68.0], method="hb")
+    assert td.attrs["problems"] == "none"
+    np.testing.assert_allclose(td.dp_vs_f1.values, hb.dp_vs_f1.values, rtol=1e-6)
+    np.testing.assert_allclose(td.dp_vs_f2.values, hb.dp_vs_f2.values, rtol=1e-6)

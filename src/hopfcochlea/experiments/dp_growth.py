@@ -25,13 +25,15 @@ def compute(cochlea: Cochlea | None = None, levels_db: ArrayLike = LEVELS, fixed
     cochlea = Cochlea.paper() if cochlea is None else cochlea
     lev = np.asarray(levels_db, float)
     j = probe_oscillator if at_oscillator is None else int(at_oscillator)
-    vary_f1 = steady_state(cochlea, TwoTone(lev, fixed_db, ratio, probe_oscillator=probe_oscillator),
-                           method=method, strict=strict)
-    vary_f2 = steady_state(cochlea, TwoTone(fixed_db, lev, ratio, probe_oscillator=probe_oscillator),
-                           method=method, strict=strict)
+    # the place and the oscillators feeding it only: nothing else reaches it, and an apical oscillator that the
+    # time domain cannot settle within its budget must not fail a result that does not depend on it
+    sub, k = cochlea.ancestors(j)
+    wp = float(cochlea.cf_rad_s[probe_oscillator - 1])
+    vary_f1 = steady_state(sub, TwoTone(lev, fixed_db, ratio, probe_rad_s=wp), method=method, strict=strict)
+    vary_f2 = steady_state(sub, TwoTone(fixed_db, lev, ratio, probe_rad_s=wp), method=method, strict=strict)
     problems = "; ".join(p for p in (vary_f1.attrs["problems"], vary_f2.attrs["problems"]) if p != "none")
-    dp1 = np.abs(vary_f1.spectrum.sel(component=-1, oscillator=j)).values
-    dp2 = np.abs(vary_f2.spectrum.sel(component=-1, oscillator=j)).values
+    dp1 = np.abs(vary_f1.spectrum.sel(component=-1, oscillator=k)).values
+    dp2 = np.abs(vary_f2.spectrum.sel(component=-1, oscillator=k)).values
     units = AMPLITUDE_UNITS
     return xr.Dataset(
         {"dp_vs_f1": ("level_db", dp1, {"long_name": f"|2w1-w2| at oscillator {j}, f2 at {fixed_db:g} dB SPL",
