@@ -257,6 +257,7 @@ class Cochlea:
         if not coords:
             out["oscillator_cf_hz"] = self.cf_hz.copy()
             out["feeds"] = (self.feeds + 1).astype(np.int64)
+            out["feeds_meaning"] = "the oscillator driving each one, 1-based; 0: the external input"
         return out
 
     def coords(self) -> dict:

@@ -122,7 +122,8 @@ def _options(stimulus, method: str, rtol: float, stability: str, max_time_s, max
     k_min = HB_MIN_HARMONICS if min_harmonics is None else min_harmonics
     k_max = HB_MAX_HARMONICS if max_harmonics is None else max_harmonics
     if int(k_min) != k_min or int(k_max) != k_max or not (1 <= int(k_min) <= int(k_max) <= 1024):
-        raise InputError("min_harmonics/max_harmonics: need 1 <= min_harmonics <= max_harmonics <= 1024")
+        raise InputError("min_harmonics/max_harmonics: need integers with 1 <= min_harmonics <= max_harmonics <= "
+                         f"1024, got {min_harmonics!r} and {max_harmonics!r}")
     return Options(path, float(rtol), stability, float(max_time_s), int(k_min), int(k_max), bool(verify_harmonics),
                    bool(verify_step))
 
