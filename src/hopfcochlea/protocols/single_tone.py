@@ -78,7 +78,7 @@ def _tuning(cochlea: Cochlea, j: int, f: np.ndarray, criterion_db: float, max_db
     status = [CurveStatus.OK]
     qs = [q for q in (10, 40) if out["threshold"] + q <= max_db]
     ends = [bracket(x, curve, tx[k], out["threshold"] + q, side) for q in qs for side in (-1, 1)]
-    edges = crossings(lambda t: fun(t), *np.array(ends).reshape(-1, 2).T,
+    edges = crossings(fun, *np.array(ends).reshape(-1, 2).T,
                       np.repeat([out["threshold"] + q for q in qs], 2)).reshape(-1, 2) if qs else np.empty((0, 2))
     for q in (10, 40):
         if q not in qs:
