@@ -45,3 +45,22 @@ def reals(name: str, value: Any) -> Any:
     if a.dtype.kind not in "biuf":
         raise InputError(f"{name}: need real numbers, got {a.dtype.name} values")
     return a.astype(float)
+
+
+def real_scalar(name: str, value: Any) -> float:
+    """``value`` as one real number (:func:`reals`, and an array is an :class:`InputError` naming ``name``)."""
+    a = reals(name, value)
+    if a.ndim != 0:
+        raise InputError(f"{name}: need one number, got shape {a.shape}")
+    return float(a)
+
+
+def per_tone(name: str, value: Any, n: int) -> Any:
+    """``value`` as ``n`` real numbers, one for all tones or one per tone (:func:`reals`); another count is an
+    :class:`InputError` naming ``name``."""
+    import numpy as np
+
+    a = np.atleast_1d(reals(name, value))
+    if a.ndim != 1 or a.size not in (1, n):
+        raise InputError(f"{name}: need one value or one per tone ({n}), got shape {a.shape}")
+    return np.broadcast_to(a, (n,)).copy()

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._version import __version__
-from .errors import InputError, reals
+from .errors import InputError, real_scalar, reals
 from .linear import GAIN_WARN_DB, peak_gain
 from .units import HZ, RAD_S
 
@@ -76,10 +76,7 @@ class Cochlea:
             raise InputError(f"mu: need a scalar or {cf.size} values, got shape {mu.shape}")
         if not np.all(np.isfinite(mu)):
             raise InputError("mu: every value must be finite")
-        kappa = reals("coupling", self.coupling)
-        if kappa.ndim != 0:
-            raise InputError(f"coupling: need one real number (the feed-forward gain kappa), got shape {kappa.shape}")
-        kappa = float(kappa)
+        kappa = real_scalar("coupling", self.coupling)  # the feed-forward gain kappa
         if not np.isfinite(kappa):
             raise InputError("coupling: must be finite")
         if cf.size > 1 and np.all(np.diff(cf) > 0):

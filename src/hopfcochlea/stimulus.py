@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .errors import InputError, reals
+from .errors import InputError, per_tone, reals
 from .model import Cochlea
 from .units import db_spl_to_amplitude, hz_to_rad_s
 
@@ -142,12 +142,6 @@ class Tones:
         if w.ndim != 1 or w.size < 1:
             raise InputError("freq_rad_s: need at least one frequency")
 
-        def each(name: str, value) -> np.ndarray:  # one value for all tones, or one per tone
-            a = np.atleast_1d(reals(name, value))
-            if a.ndim != 1 or a.size not in (1, w.size):
-                raise InputError(f"{name}: need one value or one per tone ({w.size}), got shape {a.shape}")
-            return np.broadcast_to(a, w.shape).copy()
-
         if not np.all(np.isfinite(w)) or np.any(w <= 0):
             raise InputError("freq_rad_s: every frequency must be finite and positive")
         if len(np.unique(w)) != w.size:
@@ -155,15 +149,15 @@ class Tones:
         if (self.level_db is None) == (self.amplitude is None):
             raise InputError("Tones: give exactly one of level_db or amplitude")
         if self.level_db is not None:
-            lev = each("level_db", self.level_db)
+            lev = per_tone("level_db", self.level_db, w.size)
             if not np.all(np.isfinite(lev)):
                 raise InputError("level_db: every level must be finite")
             amp = np.asarray(db_spl_to_amplitude(lev), dtype=float).reshape(w.shape)
         else:
-            amp = each("amplitude", self.amplitude)
+            amp = per_tone("amplitude", self.amplitude, w.size)
             if not np.all(np.isfinite(amp)) or np.any(amp < 0):
                 raise InputError("amplitude: every amplitude must be finite and >= 0")
-        ph = np.zeros_like(w) if self.phase_rad is None else each("phase_rad", self.phase_rad)
+        ph = np.zeros_like(w) if self.phase_rad is None else per_tone("phase_rad", self.phase_rad, w.size)
         if not np.all(np.isfinite(ph)):
             raise InputError("phase_rad: every phase must be finite")
         for name, a in (("freq_rad_s", w), ("amplitude", amp), ("phase_rad", ph)):

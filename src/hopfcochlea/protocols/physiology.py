@@ -15,7 +15,7 @@ import xarray as xr
 from ..model import Cochlea
 from ..theory import fit_slope_db
 from .distortion import distortion
-from .single_tone import JUMP_OCTAVES, characterize
+from .single_tone import characterize, jumps
 from .suppression import TuningStatus, suppression_tuning
 
 RUGGERO_1997 = ("Ruggero, Rich, Recio, Narayan & Robles (1997), Basilar-membrane responses to tones at the base of "
@@ -85,9 +85,8 @@ def comparisons(p: Protocols, dp_fit_db: tuple[float, float] = (0.0, 20.0)) -> l
     shift = float(np.log2(high / low))
     between = (st.level_db >= l20) & (st.level_db <= l80)
     bf = st.best_freq_hz.where(between, drop=True).values
-    jumps = np.flatnonzero(np.abs(np.log2(bf[1:] / bf[:-1])) > JUMP_OCTAVES)
     lv = st.level_db.where(between, drop=True).values
-    jump_text = "".join(f"; jumps {bf[i]:.4g} -> {bf[i + 1]:.4g} Hz at {lv[i + 1]:g} dB" for i in jumps)
+    jump_text = "".join(f"; jumps {bf[i]:.4g} -> {bf[i + 1]:.4g} Hz at {lv[i + 1]:g} dB" for i in jumps(bf))
     rows.append(Comparison("best-frequency shift from 20 to 80 dB SPL", shift, f"{shift:+.2f} octave "
                            f"({low:.4g} -> {high:.4g} Hz{jump_text})", "best frequency shifts to lower frequencies "
                            "as the level rises", RUGGERO_1997, bool(shift < 0), "shift < 0"))

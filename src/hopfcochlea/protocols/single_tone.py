@@ -22,7 +22,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 from numpy.typing import ArrayLike
 
-from ..errors import InputError, reals
+from ..errors import InputError, real_scalar, reals
 from ..model import Cochlea
 from ..theory import fit_slope
 from ..units import HZ, LEVEL_UNITS
@@ -113,11 +113,16 @@ def _iso_level(cochlea: Cochlea, j: int, f: np.ndarray, lev: np.ndarray) -> tupl
     return bf, bw
 
 
+def jumps(bf: np.ndarray) -> np.ndarray:
+    """Indices i at which the best frequency ``bf`` (over increasing levels) moves by more than ``JUMP_OCTAVES``
+    from level i to level i + 1."""
+    return np.flatnonzero(np.abs(np.log2(bf[1:] / bf[:-1])) > JUMP_OCTAVES)
+
+
 def _jumps(lev: np.ndarray, bf: np.ndarray) -> str:
-    """Where the best frequency moves by more than ``JUMP_OCTAVES`` between neighbouring levels."""
-    step = np.abs(np.log2(bf[1:] / bf[:-1]))
-    at = np.flatnonzero(step > JUMP_OCTAVES)
-    return "; ".join(f"{lev[i]:g} -> {lev[i + 1]:g} dB: {bf[i]:.5g} -> {bf[i + 1]:.5g} Hz" for i in at) or "none"
+    """The jumps of the best frequency over the levels, as text (``best_freq_jumps``)."""
+    return "; ".join(f"{lev[i]:g} -> {lev[i + 1]:g} dB: {bf[i]:.5g} -> {bf[i + 1]:.5g} Hz" for i in jumps(bf)) \
+        or "none"
 
 
 def characterize(cochlea: Cochlea, oscillator: int, criterion_db: float = 40.0, freq_hz: ArrayLike | None = None,
@@ -134,19 +139,19 @@ def characterize(cochlea: Cochlea, oscillator: int, criterion_db: float = 40.0, 
     """
     if not 1 <= int(oscillator) <= cochlea.n or int(oscillator) != oscillator:
         raise InputError(f"oscillator: need an integer in 1..{cochlea.n}, got {oscillator!r}")
-    criterion_db, max_db = reals("criterion_db", criterion_db), reals("max_db", max_db)
-    if criterion_db.ndim or not np.isfinite(criterion_db):
+    criterion_db, max_db = real_scalar("criterion_db", criterion_db), real_scalar("max_db", max_db)
+    if not np.isfinite(criterion_db):
         raise InputError(f"criterion_db: need one finite level (dB re 1e-4), got {criterion_db!r}")
-    if max_db.ndim or not np.isfinite(max_db):
+    if not np.isfinite(max_db):
         raise InputError(f"max_db: need one finite level (dB SPL), got {max_db!r}")
     fit = reals("fit_db", fit_db)
     if fit.shape != (2,) or not np.all(np.isfinite(fit)) or fit[0] >= fit[1]:
         raise InputError(f"fit_db: need two increasing finite levels (dB SPL), got {fit_db!r}")
-    fit_db, criterion_db, max_db = (float(fit[0]), float(fit[1])), float(criterion_db), float(max_db)
+    fit_db = (float(fit[0]), float(fit[1]))
     j = int(oscillator)
     cochlea.require_input(j)
     cf = float(cochlea.cf_hz[j - 1])
-    f = default_axis(cochlea, j, float(criterion_db)) if freq_hz is None else reals("freq_hz", freq_hz)
+    f = default_axis(cochlea, j, criterion_db) if freq_hz is None else reals("freq_hz", freq_hz)
     lev = np.arange(0.0, 101.0, 1.0) if levels_db is None else reals("levels_db", levels_db)
     if f.ndim != 1 or f.size < 3 or not np.all(np.isfinite(f)) or np.any(f <= 0) or np.any(np.diff(f) <= 0):
         raise InputError("freq_hz: need at least 3 increasing positive frequencies")
@@ -155,7 +160,7 @@ def characterize(cochlea: Cochlea, oscillator: int, criterion_db: float = 40.0, 
     # I/O at CF and an octave below
     io = response_db(cochlea, j, np.array([cf, cf / 2])[None, :], lev[:, None])  # (level, 2)
     slopes = [fit_slope(lev, 10 ** (io[:, k] / 20), *fit_db, "amplitude")["slope"] for k in range(2)]
-    tc = _tuning(cochlea, j, f, float(criterion_db), float(max_db))
+    tc = _tuning(cochlea, j, f, criterion_db, max_db)
     bf_lev, bw_lev = _iso_level(cochlea, j, f, lev)
     main = tc.get("main", -1)
     status = np.array([int(s) for s in tc["status"]], np.int8)

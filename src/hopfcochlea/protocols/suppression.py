@@ -22,7 +22,7 @@ from matplotlib.ticker import NullFormatter
 from numpy.typing import ArrayLike
 
 from ..dataset import probe_alone
-from ..errors import InputError, reals
+from ..errors import InputError, real_scalar, reals
 from ..model import Cochlea
 from ..status import OK
 from ..steady import HB_RETRY_HARMONICS, search_stability, solve_points
@@ -61,13 +61,6 @@ def _suppression(cochlea: Cochlea, wp: float, f: complex, j: int, alone: float, 
 MIN_DB = -20.0
 
 
-def _scalar(name: str, value) -> float:
-    a = reals(name, value)
-    if a.ndim != 0:
-        raise InputError(f"{name}: need one number, got shape {a.shape}")
-    return float(a)
-
-
 def arguments(cochlea: Cochlea, probe_db: float, probe_oscillator: int, criterion_db: float,
               sup_ratio: ArrayLike | None, max_db: float, min_db: float = MIN_DB, scan_step_db: float = 5.0,
               growth_span_db: float = 10.0) -> np.ndarray:
@@ -80,7 +73,7 @@ def arguments(cochlea: Cochlea, probe_db: float, probe_oscillator: int, criterio
     if r.ndim != 1 or r.size == 0 or not np.all(np.isfinite(r)) or np.any(r <= 0) or np.any(r == 1.0):
         raise InputError("sup_ratio: need positive finite ratios other than 1")
     criterion_db, probe_db, max_db, min_db, scan_step_db, growth_span_db = (
-        _scalar(n, v) for n, v in (("criterion_db", criterion_db), ("probe_db", probe_db), ("max_db", max_db),
+        real_scalar(n, v) for n, v in (("criterion_db", criterion_db), ("probe_db", probe_db), ("max_db", max_db),
                                    ("min_db", min_db), ("scan_step_db", scan_step_db),
                                    ("growth_span_db", growth_span_db)))
     if not (np.isfinite(criterion_db) and 0 < criterion_db < 60):

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import InputError, reals
+from ..errors import InputError, per_tone, reals
 from ..units import db_spl_to_amplitude
 
 
@@ -31,14 +31,6 @@ def level_scale(rms: float, db_spl: float, name: str = "at_level") -> float:
     if rms == 0.0:
         raise InputError(f"{name}: the sound is all zeros, so it cannot be calibrated to a level")
     return target / rms
-
-
-def _matching(name: str, value: ArrayLike, n: int) -> np.ndarray:
-    """One value per tone (or one for all) of ``value``; another count is an :class:`InputError`."""
-    a = np.atleast_1d(reals(name, value))
-    if a.ndim != 1 or a.size not in (1, n):
-        raise InputError(f"{name}: need one value or one per tone ({n}), got {a.size}")
-    return np.broadcast_to(a, (n,))
 
 
 def _grid(duration_s: float, sample_rate_hz: float) -> np.ndarray:
@@ -173,8 +165,8 @@ class Waveform:
         f = np.atleast_1d(reals("freq_hz", freq_hz))
         if f.ndim != 1 or f.size == 0:
             raise InputError(f"freq_hz: need one or more frequencies, got shape {np.shape(freq_hz)}")
-        lev = _matching("level_db", level_db, f.size)
-        ph = np.zeros_like(f) if phase_rad is None else _matching("phase_rad", phase_rad, f.size)
+        lev = per_tone("level_db", level_db, f.size)
+        ph = np.zeros_like(f) if phase_rad is None else per_tone("phase_rad", phase_rad, f.size)
         if not (np.all(np.isfinite(f)) and np.all(f > 0) and np.all(f < sample_rate_hz / 2)):
             raise InputError(f"freq_hz: need finite frequencies in (0, {sample_rate_hz / 2:g}) Hz (below Nyquist)")
         amp = np.array([_level("level_db", v) for v in lev])
