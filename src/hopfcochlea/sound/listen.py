@@ -39,6 +39,7 @@ from ..errors import InputError, NotConvergedError
 from ..model import Cochlea
 from ..solvers.chain import integrate_sampled, noise_scales
 from ..solvers.layered import LANES, MULTIRATE_LANES, integrate_layered, layer_width, padded_lanes
+from ..solvers.wavefront import integrate_wavefront, wavefront_fits
 from ..units import AMPLITUDE_UNITS, HZ, RAD_S, db_spl_to_amplitude
 from .analytic import INTERP_HALF, AnalyticFilter, analytic_peak, check_low_hz, default_low_hz, interpolator
 from .plan import (
@@ -136,7 +137,8 @@ class Stream:
         D = 0 if analytic is None else analytic.delay
         self._state.update(
             fs=fs, m=m, step_counts=steps, layers=layers, analytic=analytic, D=D, W=W, E=E, detune=detune,
-            multirate=lanes >= MULTIRATE_LANES, step_unit=1, sigma=sigma, c_h=sound_step_constant(self.rtol), steps=0,
+            multirate=lanes >= MULTIRATE_LANES, wavefront=bool(layers) and wavefront_fits(self.cochlea.n, layers),
+            step_unit=1, sigma=sigma, c_h=sound_step_constant(self.rtol), steps=0,
             samples=0,
             peak=peak, grid=grid,
             a_hist=np.zeros(2 * INTERP_HALF - 1, complex), u=np.zeros(self.cochlea.n, complex),
@@ -238,7 +240,11 @@ class Stream:
             if st["layers"]:  # interleaved chains (the paper's is one): vectorised over each layer
                 # steps summed over the layers in half steps (integers: the same sum in any chunking)
                 st["step_unit"] = 2 * -(-c.n // st["layers"])
-                bad = integrate_layered(st["u"], st["layers"], c.cf_rad_s, c.mu, c.coupling, *args, st["multirate"])
+                if st["wavefront"]:  # narrow layers: all of a sample's layers in one loop per pass, same bits
+                    bad = integrate_wavefront(st["u"], st["layers"], c.cf_rad_s, c.mu, c.coupling, *args)
+                else:
+                    bad = integrate_layered(st["u"], st["layers"], c.cf_rad_s, c.mu, c.coupling, *args,
+                                            st["multirate"])
             else:
                 bad = integrate_sampled(st["u"], c.cf_rad_s, c.mu, c.coupling, c.feeds, *args)
             st["steps"] += int(used.sum())

@@ -1,0 +1,166 @@
+"""``layered.integrate_layered`` (one rate) swept as a wavefront: every layer of a sample in one vector loop per
+pass (docs/numerics.md Sec. 4.7).
+
+Within a sample every layer takes the same ``m`` Lawson RK4 steps, and layer l's step s needs only layer l - 1's
+stage states of step s. So in pass p = 0 .. m + L - 2 layer l takes its step s = p - l (when 0 <= s < m): the
+active layers are one contiguous range of lanes, driven by what the layers before them wrote in pass p - 1. One
+loop over all active lanes replaces L loops over one layer each (the paper chain: 4 lanes per loop; the
+``listen`` default: 12), so the vector units see long loops and the overhead of a loop is paid m + L - 1 times a
+sample instead of m L. Each lane's arithmetic, the step plan and the noise are ``integrate_layered``'s without
+``multirate``, term for term and draw for draw: the results are the same to the last bit (tested).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .chain import end_of_sample, interpolate, step_level
+from .layered import LANES, R1, R2, R3, R4, R5, R6, R7, R10, ROWS, _factors, _finite_lanes, _kick, _rate, layer_lanes
+
+#: The widest layer (padded lanes) that ``Stream`` sweeps as a wavefront; wider layers fill the vector units on
+#: their own, and there ``layered.integrate_layered`` (with its multirate plan from 64 lanes) was as fast or faster.
+#: Measured, best of 3, 0.5 s of 70 dB noise at 44.1 kHz against the faster of the per-layer kernels: the paper chain
+#: (4 lanes) 2.5x, the ``listen`` default (10 chains, 12 lanes) 1.6x, one chain of 100 sections 3.2x; 16 and 32
+#: lanes 0.97x and 0.76x (benchmarks/bench_listen.py).
+WAVEFRONT_LANES = 12
+
+
+def wavefront_fits(n: int, k: int) -> bool:
+    """Whether ``Stream`` sweeps ``n`` oscillators in layers of ``k`` as a wavefront: narrow layers
+    (``WAVEFRONT_LANES``) whose lanes and the input's fit the rows."""
+    kp = int(layer_lanes(k))
+    return kp <= WAVEFRONT_LANES and -(-n // k) * kp + kp <= LANES
+
+
+@njit(cache=True, nogil=True, fastmath={"contract"})
+def _wave_step(S, G, Xin, Xout, lo, n, KP, h):
+    """One Lawson RK4 step of the lanes ``lo .. lo + n`` of ``S``, lane j driven by ``G[j]`` times the stage
+    states at ``Xin[j]`` (rows of 8: Re, Im of stages 1-4; lane j - KP's, or the input for the first layer), its
+    own stage states written to ``Xout[j + KP]`` (the drive of lane j + KP in the next pass). The arithmetic is
+    ``layered._layer_step``'s."""
+    hh = 0.5 * h
+    h6 = h / 6.0
+    for i in range(n):
+        j = np.uint64(lo) + np.uint64(i)
+        c = j
+        o = j + np.uint64(KP)
+        g = G[j]
+        wj = S[j + R2]
+        a, b = S[j], S[j + R1]
+        er, ei, e2r, e2i = S[j + R3], S[j + R4], S[j + R5], S[j + R6]
+        sh = S[j + R10]
+        nn = a * a + b * b - sh
+        k1r = wj * (g * Xin[c] - nn * a)
+        k1i = wj * (g * Xin[c + R1] - nn * b)
+        tr, ti = a + hh * k1r, b + hh * k1i
+        s2r, s2i = er * tr - ei * ti, er * ti + ei * tr
+        nn = s2r * s2r + s2i * s2i - sh
+        k2r = wj * (g * Xin[c + R2] - nn * s2r)
+        k2i = wj * (g * Xin[c + R3] - nn * s2i)
+        eur, eui = er * a - ei * b, er * b + ei * a
+        s3r, s3i = eur + hh * k2r, eui + hh * k2i
+        nn = s3r * s3r + s3i * s3i - sh
+        k3r = wj * (g * Xin[c + R4] - nn * s3r)
+        k3i = wj * (g * Xin[c + R5] - nn * s3i)
+        e2ur, e2ui = e2r * a - e2i * b, e2r * b + e2i * a
+        s4r = e2ur + h * (er * k3r - ei * k3i)
+        s4i = e2ui + h * (er * k3i + ei * k3r)
+        nn = s4r * s4r + s4i * s4i - sh
+        k4r = wj * (g * Xin[c + R6] - nn * s4r)
+        k4i = wj * (g * Xin[c + R7] - nn * s4i)
+        mr, mi = k2r + k3r, k2i + k3i
+        S[j] = e2ur + h6 * ((e2r * k1r - e2i * k1i) + 2.0 * (er * mr - ei * mi) + k4r)
+        S[j + R1] = e2ui + h6 * ((e2r * k1i + e2i * k1r) + 2.0 * (er * mi + ei * mr) + k4i)
+        Xout[o], Xout[o + R1], Xout[o + R2], Xout[o + R3] = a, b, s2r, s2i
+        Xout[o + R4], Xout[o + R5], Xout[o + R6], Xout[o + R7] = s3r, s3i, s4r, s4i
+
+
+@njit(cache=True, nogil=True)
+def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_levels, fs, c_h, detune, out, used,
+                        lengths, skip, power, acc, tally, sigma, seed, g0):
+    """``layered.integrate_layered`` without ``multirate`` (same arguments, same result to the last bit), the
+    layers of each sample swept as a wavefront (module docstring). ``used[r]`` counts half steps summed over the
+    layers, ``2 L m``, as there."""
+    N = cf.size
+    KP = layer_lanes(K)
+    L = (N + K - 1) // K
+    NP = L * KP
+    if NP + KP > LANES:  # the rows would overlap (numba does not check bounds)
+        raise ValueError("integrate_wavefront: more padded lanes than LANES; use chain.integrate_sampled")
+    lane = np.empty(N, dtype=np.int64)
+    for j in range(N):
+        lane[j] = (j // K) * KP + j % K
+    noisy = sigma.size > 0
+    S = np.empty(ROWS * LANES)
+    for row in range(ROWS):  # idle lanes: state 0, w = 0, E = E2 = 1, mu = detune = shift = 0 (rate 0)
+        S[row * LANES : row * LANES + NP] = 1.0 if row in (3, 5) else 0.0
+    G = np.full(NP, kappa)  # the drive's factor: 1 for the first layer (the input), kappa after
+    G[:KP] = 1.0
+    for j in range(N):
+        x = lane[j]
+        S[x], S[LANES + x], S[2 * LANES + x] = u[j].real, u[j].imag, cf[j]
+        S[7 * LANES + x], S[8 * LANES + x] = mu[j], detune[j]
+    EL = np.zeros((E_levels.shape[0], 2, NP))
+    EL[:, 0, :] = 1.0
+    for j in range(N):
+        EL[:, 0, lane[j]] = E_levels[:, j].real
+        EL[:, 1, lane[j]] = E_levels[:, j].imag
+    # two sets of 8 rows of stage states, swapped every pass: lane j's drive at index j (the input at 0 .. KP)
+    Xa = np.zeros(8 * LANES)
+    Xb = np.zeros(8 * LANES)
+    lane_acc = np.zeros(NP)
+    for j in range(N):
+        lane_acc[lane[j]] = acc[j]
+    half_taps = n_taps // 2
+    Fr = np.empty(weights.shape[1])
+    Fi = np.empty(weights.shape[1])
+    bad = -1
+    for r in range(abuf.size - n_taps + 1):
+        if lengths.size == 0:
+            for j in range(N):
+                out[r, j] = complex(S[lane[j]], S[LANES + lane[j]])
+        elif r >= skip:
+            for i in range(NP):
+                y = np.uint64(i)
+                lane_acc[i] += S[y] * S[y] + S[y + R1] * S[y + R1]
+            end_of_sample(lane_acc, lane, tally, power, lengths)
+        centre = abs(abuf[r + half_taps - 1])
+        _rate(S, KP, NP, centre * centre, kappa * kappa)
+        top = 0.0
+        for c in range(NP):
+            top = max(top, S[9 * LANES + c])
+        level = step_level(top, fs, c_h, counts)
+        m = counts[level]
+        h = 1.0 / (m * fs)
+        interpolate(2 * m, abuf[r : r + n_taps], weights[level], Fr, Fi)
+        _factors(S, EL[level, 0], EL[level, 1], 0, NP, 0.5 * h)
+        Xin, Xout = Xa, Xb
+        for p in range(m + L - 1):
+            if p < m:  # the first layer's drive: the input at the four stages of step p
+                far, fai, fbr, fbi = Fr[2 * p], Fi[2 * p], Fr[2 * p + 1], Fi[2 * p + 1]
+                if p < m - 1:
+                    fcr, fci = Fr[2 * p + 2], Fi[2 * p + 2]
+                else:
+                    fcr, fci = abuf[r + half_taps].real, abuf[r + half_taps].imag
+                for c in range(KP):
+                    Xin[c], Xin[LANES + c], Xin[2 * LANES + c], Xin[3 * LANES + c] = far, fai, fbr, fbi
+                    Xin[4 * LANES + c], Xin[5 * LANES + c], Xin[6 * LANES + c], Xin[7 * LANES + c] = fbr, fbi, fcr, fci
+            first = max(0, p - m + 1)
+            last = min(L - 1, p)
+            _wave_step(S, G, Xin, Xout, first * KP, (last - first + 1) * KP, KP, h)
+            if noisy:
+                for layer in range(first, last + 1):
+                    _kick(S, lane, layer * K, min((layer + 1) * K, N), sigma[level], seed, g0 + r, p - layer)
+            Xin, Xout = Xout, Xin
+        if not _finite_lanes(S, NP):
+            bad = r
+            break
+        used[r] = 2 * L * m
+    for j in range(N):
+        u[j] = complex(S[lane[j]], S[LANES + lane[j]])
+        acc[j] = lane_acc[lane[j]]
+    return bad
+
+
+__all__ = ["WAVEFRONT_LANES", "integrate_wavefront", "wavefront_fits"]
