@@ -128,3 +128,53 @@ def test_the_noisy_emission_spectrum():
     assert ds.amplitude.values[0, 1] == pytest.approx(np.sqrt(mu))  # the exact state alongside
     with pytest.raises(hc.InputError, match="duration_s"):
         hc.spontaneous(c, noise=D)
+
+
+def test_the_draws_are_box_muller_of_splitmix_keys():
+    """The vectorisable logarithm, cosine and sine (``solvers.noise``) against numpy's on a million points, and
+    the draws against Box-Muller computed by numpy from the same SplitMix64 keys (written out here from Steele,
+    Lea & Flood 2014); the draws' moments are those of independent standard normals."""
+    from numba import njit
+
+    from hopfcochlea.solvers.noise import cos_sin_turn, gaussian_pair, log_unit
+
+    x = np.random.default_rng(0).random(1_000_000)
+    u = np.concatenate([x, 2.0 ** -np.arange(1, 60.0), [1.0]])
+
+    @njit
+    def logs(v):
+        return np.array([log_unit(t) for t in v])
+
+    @njit
+    def turns(v):
+        out = np.empty((2, v.size))
+        for i in range(v.size):
+            out[0, i], out[1, i] = cos_sin_turn(v[i])
+        return out
+
+    np.testing.assert_allclose(logs(u), np.log(u), rtol=5e-16, atol=5e-16)
+    c, s = turns(x)
+    np.testing.assert_allclose(c, np.cos(2 * np.pi * x), rtol=0, atol=2e-15)
+    np.testing.assert_allclose(s, np.sin(2 * np.pi * x), rtol=0, atol=2e-15)
+
+    M = (1 << 64) - 1
+
+    def mix(v):
+        v = (v + 0x9E3779B97F4A7C15) & M
+        v = ((v ^ (v >> 30)) * 0xBF58476D1CE4E5B9) & M
+        v = ((v ^ (v >> 27)) * 0x94D049BB133111EB) & M
+        return v ^ (v >> 31)
+
+    draws = []
+    for sample in range(2000):
+        for step, osc in ((0, 0), (3, 7)):
+            k1 = mix(mix(mix(mix(5) ^ sample) ^ step) ^ osc)
+            k2 = mix(k1)
+            u1, u2 = ((k1 >> 11) + 0.5) / 2.0**53, (k2 >> 11) / 2.0**53
+            r = np.sqrt(-2 * np.log(u1))
+            n1, n2 = gaussian_pair(5, sample, step, osc)
+            np.testing.assert_allclose([n1, n2], [r * np.cos(2 * np.pi * u2), r * np.sin(2 * np.pi * u2)], atol=1e-14)
+            draws += [n1, n2]
+    d = np.array(draws)
+    assert abs(d.mean()) < 4 / np.sqrt(d.size) and abs(d.var() - 1) < 4 * np.sqrt(2 / d.size)
+    assert abs(np.corrcoef(d[::2], d[1::2])[0, 1]) < 4 / np.sqrt(d.size / 2)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .noise import gaussian_pair
 from .time_domain import lawson_rk4
 
 
@@ -100,41 +101,6 @@ def exp_decay(x):
     p = p * p
     p = p * p
     return p * p
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _mix(x):
-    """SplitMix64's finaliser (Steele, Lea & Flood 2014): a bijection of uint64 whose outputs pass as independent
-    uniform bits for consecutive or structured inputs."""
-    x = x + np.uint64(0x9E3779B97F4A7C15)
-    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return x ^ (x >> np.uint64(31))
-
-
-@njit(cache=True, nogil=True)
-def gaussian_pair(seed, sample, step, oscillator):
-    """Two independent standard normals for (``seed``, input ``sample``, ``step`` within it, ``oscillator``): a
-    counter-based draw (SplitMix64 of the counters, Box-Muller), so that the noise of every step is fixed by where
-    it is, not by how the sound was chunked."""
-    # (the seed mixed first: seed ^ sample would give seed 1 at sample 0 the draws of seed 0 at sample 1)
-    key = _mix(_mix(_mix(_mix(np.uint64(seed)) ^ np.uint64(sample)) ^ np.uint64(step)) ^ np.uint64(oscillator))
-    k2 = _mix(key)
-    u1 = (np.float64(key >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
-    u2 = np.float64(k2 >> np.uint64(11)) * (1.0 / 9007199254740992.0)
-    r = np.sqrt(-2.0 * np.log(u1))
-    return r * np.cos(2.0 * np.pi * u2), r * np.sin(2.0 * np.pi * u2)
-
-
-def noise_scales(cf: np.ndarray, mu: np.ndarray, D: np.ndarray, h: np.ndarray) -> np.ndarray:
-    """The standard deviation of each real part of the noise a step of size ``h`` (rows) adds to oscillator j:
-    the exact integral ``w_j int_0^h e^{w_j (mu_j + i)(h - s)} d eta_j(s)`` of the linear part, variance
-    ``D_j w_j^2 (e^{2 w_j mu_j h} - 1) / (2 w_j mu_j)`` per part (``D_j w_j^2 h`` at mu_j = 0; docs/numerics.md
-    Sec. 4.9)."""
-    x = 2.0 * np.outer(h, cf * mu)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        phi = np.where(x != 0, np.expm1(x) / np.where(x != 0, x, 1.0), 1.0)
-    return cf * np.sqrt(D * np.outer(h, np.ones_like(cf)) * phi)
 
 
 #: The sampled-sound engine moves ``SHIFT |u_j|^2`` (at each sample's start) from the cubic into the exact linear

@@ -17,19 +17,20 @@ from __future__ import annotations
 import numpy as np
 from numba import literally, njit
 
-# (numba's cache of this module does not notice a change to these: after editing chain.py, delete the
-# __pycache__/*.nbi files here too; an install replaces every file and so every cache)
 from .chain import (
     SHIFT,
     cube_root_above,
     end_of_sample,
     exp_decay,
-    gaussian_pair,
     interpolate,
     oscillator_rate,
     rate_from_root,
     step_level,
 )
+
+# (numba's cache of this module does not notice a change to these: after editing chain.py, delete the
+# __pycache__/*.nbi files here too; an install replaces every file and so every cache)
+from .noise import mix, normal_pair, step_key
 
 #: Lanes a row holds (a layered cochlea of more padded lanes goes to the generic kernel). A constant, so that the
 #: compiler knows the distance between rows; 8 more than a power of two, so that rows do not share cache sets.
@@ -197,15 +198,44 @@ def _plan(need, KP, fs, c_h, counts, half, lo_need):
     return best, best_b
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _kick_layers(S, lo, hi, osc, sig, base, p, layer_of):
+    """``_kick`` of the lanes ``lo .. hi``, lane j at step ``p - layer_of[j]`` of the sample whose key before the
+    step is ``base`` (``noise.step_key(seed, sample, step) = noise.mix(base ^ step)``; the wavefront's pass:
+    every layer at its own step). The key is mixed per lane rather than gathered per layer: a gather does not
+    vectorise (measured 40 ns a lane against 7)."""
+    for i in range(hi - lo):
+        j = np.uint64(lo) + np.uint64(i)
+        key = mix(base ^ np.uint64(p - layer_of[j]))
+        n1, n2 = normal_pair(key, osc[j])
+        S[j] += sig[j] * n1
+        S[j + R1] += sig[j] * n2
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _kick(S, lo, hi, osc, sig, key):
+    """The noise of a step added to the lanes ``lo .. hi``: lane j gets ``sig[j] (n1 + i n2)``, the
+    ``noise.normal_pair(key, osc[j])`` of its oscillator ``osc[j]`` under the step's ``key``
+    (``chain.integrate_sampled``'s draws, bit for bit). No branch (idle lanes have ``sig = 0``), so the draws run
+    in vector instructions."""
+    for i in range(hi - lo):
+        j = np.uint64(lo) + np.uint64(i)
+        n1, n2 = normal_pair(key, osc[j])
+        S[j] += sig[j] * n1
+        S[j + R1] += sig[j] * n2
+
+
 @njit(cache=True, nogil=True)
-def _kick(S, lane, j0, j1, sig, seed, sample, step):
-    """The noise of a step (``chain.integrate_sampled``'s, draw for draw) added to oscillators ``j0 .. j1``."""
-    for j in range(j0, j1):
-        if sig[j] > 0:
-            n1, n2 = gaussian_pair(seed, sample, step, j)
-            x = np.uint64(lane[j])
-            S[x] += sig[j] * n1
-            S[x + R1] += sig[j] * n2
+def _lane_noise(lane, NP, sigma):
+    """Each lane's oscillator (uint64; 0 in idle lanes) and each level's noise scale ``sigma`` (levels x N) per lane
+    (0 in idle lanes), for ``_kick``."""
+    osc = np.zeros(NP, dtype=np.uint64)
+    sig = np.zeros((sigma.shape[0], NP))
+    for j in range(lane.size):
+        osc[lane[j]] = j
+        for lev in range(sigma.shape[0]):
+            sig[lev, lane[j]] = sigma[lev, j]
+    return osc, sig
 
 
 @njit(cache=True, nogil=True)
@@ -228,6 +258,7 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
     for j in range(N):
         lane[j] = (j // K) * KP + j % K
     noisy = sigma.size > 0
+    osc, lsig = _lane_noise(lane, L * KP, sigma)
     NP = L * KP
     # rows of LANES lanes, of which the first NP are used (np.empty: the rest is never touched)
     S = np.empty(ROWS * LANES)
@@ -304,7 +335,7 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
                 else:
                     _layer_step(S, X, layer * KP, KP, h, g, 8, 0)
             if noisy:
-                _kick(S, lane, 0, min(b * K, N), sigma[level], seed, g0 + r, s)
+                _kick(S, 0, b * KP, osc, lsig[level], step_key(seed, g0 + r, s))
             if b < L:  # layer b - 1's state at t, t + h, t + 2h drive the slower layers
                 z = (8 if (b - 1) % 2 == 0 else 0) * LANES  # the set layer b - 1 wrote
                 last = (b - 1) * KP
@@ -324,7 +355,7 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
                         else:
                             _layer_step(S, X, (b + k) * KP, KP, 2.0 * h, kappa, 8, 0)
                     if noisy:
-                        _kick(S, lane, b * K, N, sigma[half[level]], seed, g0 + r, s)
+                        _kick(S, b * KP, NP, osc, lsig[half[level]], step_key(seed, g0 + r, s))
         if not _finite_lanes(S, NP):
             bad = r
             break

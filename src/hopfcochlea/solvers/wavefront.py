@@ -16,7 +16,25 @@ import numpy as np
 from numba import njit
 
 from .chain import end_of_sample, interpolate, step_level
-from .layered import LANES, R1, R2, R3, R4, R5, R6, R7, R10, ROWS, _factors, _finite_lanes, _kick, _rate, layer_lanes
+from .layered import (
+    LANES,
+    R1,
+    R2,
+    R3,
+    R4,
+    R5,
+    R6,
+    R7,
+    R10,
+    ROWS,
+    _factors,
+    _finite_lanes,
+    _kick_layers,
+    _lane_noise,
+    _rate,
+    layer_lanes,
+)
+from .noise import mix
 
 #: The widest layer (padded lanes) that ``Stream`` sweeps as a wavefront; wider layers fill the vector units on
 #: their own, and there ``layered.integrate_layered`` (with its multirate plan from 64 lanes) was as fast or faster.
@@ -29,8 +47,7 @@ WAVEFRONT_LANES = 12
 def wavefront_fits(n: int, k: int) -> bool:
     """Whether ``Stream`` sweeps ``n`` oscillators in layers of ``k`` as a wavefront: narrow layers
     (``WAVEFRONT_LANES``) whose lanes and the input's fit the rows."""
-    kp = int(layer_lanes(k))
-    return kp <= WAVEFRONT_LANES and -(-n // k) * kp + kp <= LANES
+    return layer_lanes(k) <= WAVEFRONT_LANES and -(-n // k) * k + k <= LANES
 
 
 @njit(cache=True, nogil=True, fastmath={"contract"})
@@ -83,7 +100,7 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
     layers of each sample swept as a wavefront (module docstring). ``used[r]`` counts half steps summed over the
     layers, ``2 L m``, as there."""
     N = cf.size
-    KP = layer_lanes(K)
+    KP = K  # no padding: the loop runs over all active layers, so a layer need not fill vector registers
     L = (N + K - 1) // K
     NP = L * KP
     if NP + KP > LANES:  # the rows would overlap (numba does not check bounds)
@@ -92,6 +109,8 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
     for j in range(N):
         lane[j] = (j // K) * KP + j % K
     noisy = sigma.size > 0
+    osc, lsig = _lane_noise(lane, NP, sigma)
+    layer_of = np.arange(NP) // KP
     S = np.empty(ROWS * LANES)
     for row in range(ROWS):  # idle lanes: state 0, w = 0, E = E2 = 1, mu = detune = shift = 0 (rate 0)
         S[row * LANES : row * LANES + NP] = 1.0 if row in (3, 5) else 0.0
@@ -136,6 +155,7 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
         interpolate(2 * m, abuf[r : r + n_taps], weights[level], Fr, Fi)
         _factors(S, EL[level, 0], EL[level, 1], 0, NP, 0.5 * h)
         Xin, Xout = Xa, Xb
+        base = mix(mix(np.uint64(seed)) ^ np.uint64(g0 + r))  # step_key(seed, sample, s) = mix(base ^ s)
         for p in range(m + L - 1):
             if p < m:  # the first layer's drive: the input at the four stages of step p
                 far, fai, fbr, fbi = Fr[2 * p], Fi[2 * p], Fr[2 * p + 1], Fi[2 * p + 1]
@@ -150,8 +170,7 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
             last = min(L - 1, p)
             _wave_step(S, G, Xin, Xout, first * KP, (last - first + 1) * KP, KP, h)
             if noisy:
-                for layer in range(first, last + 1):
-                    _kick(S, lane, layer * K, min((layer + 1) * K, N), sigma[level], seed, g0 + r, p - layer)
+                _kick_layers(S, first * KP, (last + 1) * KP, osc, lsig[level], base, p, layer_of)
             Xin, Xout = Xout, Xin
         if not _finite_lanes(S, NP):
             bad = r

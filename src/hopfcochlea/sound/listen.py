@@ -37,8 +37,9 @@ from numpy.typing import ArrayLike
 
 from ..errors import InputError, NotConvergedError
 from ..model import Cochlea
-from ..solvers.chain import integrate_sampled, noise_scales
+from ..solvers.chain import integrate_sampled
 from ..solvers.layered import LANES, MULTIRATE_LANES, integrate_layered, layer_width, padded_lanes
+from ..solvers.noise import noise_scales
 from ..solvers.wavefront import integrate_wavefront, wavefront_fits
 from ..units import AMPLITUDE_UNITS, HZ, RAD_S, db_spl_to_amplitude
 from .analytic import INTERP_HALF, AnalyticFilter, analytic_peak, check_low_hz, default_low_hz, interpolator
