@@ -25,6 +25,7 @@ import numpy as np
 
 import hopfcochlea as hc
 from hopfcochlea.sound.listen import Stream
+from hopfcochlea.sound.plan import SOUND_RTOL
 
 FS = 44100.0
 
@@ -35,20 +36,23 @@ PRIME_S = 0.5
 
 
 def rtf(cochlea: hc.Cochlea, seconds: float, generic: bool = False, repeats: int = 3, rtol: float = 1e-4,
-        output_rate_hz: float | None = 1050.0) -> tuple[float, float]:
+        output_rate_hz: float | None = 1050.0, per_layer: bool = False, noise: float = 0.0,
+        fs: float = FS, level_db: float = 70.0) -> tuple[float, float]:
     """Seconds of audio per second of compute, the best of ``repeats`` runs (the shared machine only ever slows a
     run down), and the mean steps per sample of the timed part. Each run primes its stream with ``PRIME_S`` of
     the noise (which also compiles), then times the next ``seconds``. ``generic``: the complex-valued kernel of
     ``solvers.chain`` even where the cochlea is layered chains (the baseline of ``solvers.layered``). The envelope
     is decimated to ``output_rate_hz`` (None: the full-rate complex response, ``listen``'s default)."""
-    w = hc.Waveform.noise(70.0, PRIME_S + seconds, FS, seed=0)
-    n0 = int(PRIME_S * FS)
+    w = hc.Waveform.noise(level_db, PRIME_S + seconds, fs, seed=0)
+    n0 = int(PRIME_S * fs)
     peak = float(20 * np.log10(np.abs(w.samples).max() / 1e-4)) + 6.0
     best, steps = 0.0, 0.0
     for _ in range(repeats):
-        s = Stream(cochlea, FS, peak_db=peak, output_rate_hz=output_rate_hz, rtol=rtol)
+        s = Stream(cochlea, fs, peak_db=peak, output_rate_hz=output_rate_hz, rtol=rtol, noise=noise)
         if generic:
             s._state["layers"] = 0
+        if per_layer:
+            s._state["wavefront"] = False
         s.process(w.samples[:n0])
         before = s._state["steps"], s._state["samples"]
         t = time.perf_counter()
@@ -139,28 +143,40 @@ def main() -> None:
             times.append(1.0 / r)
         r, m = rtf(hc.Cochlea.greenwood(100), opts.seconds)
         rows.append(("N = 100 as one chain (saturated, ~370 dB of small-signal gain)", r, m))
-        default = hc.Cochlea.greenwood(100, chains=10)
+        default = hc.Cochlea.greenwood(100, chains=10, high_hz=0.45 * FS)  # the listen default at 44.1 kHz
         r, m = rtf(default, opts.seconds, generic=True)
         rows.append(("N = 100 (10 chains), the generic complex-valued kernel (baseline, same run)", r, m))
+        r, m = rtf(default, opts.seconds, per_layer=True)
+        rows.append(("N = 100 (10 chains), the per-layer kernel (the wavefront's baseline, same run)", r, m))
         r, m = rtf(default, opts.seconds, output_rate_hz=None)
         rows.append(("N = 100 (10 chains), full-rate complex response (no decimation)", r, m))
-        for rtol in (1e-3, 1e-2):
+        for rtol in (SOUND_RTOL, 1e-3, 1e-2):
             r, m = rtf(default, opts.seconds, rtol=rtol)
-            rows.append((f"N = 100 (10 chains), rtol = {rtol:g}", r, m))
+            rows.append((f"N = 100 (10 chains), rtol = {rtol:g}" + (" (the default)" if rtol == SOUND_RTOL else ""),
+                         r, m))
     expo = np.polyfit(np.log(ns[1:]), np.log(times[1:]), 1)[0]
     print(f"44.1 kHz white noise at 70 dB SPL, {opts.seconds:g} s per measurement after {PRIME_S:g} s\n")
     print("| cochlea | real-time factor | mean steps per sample | ns per channel-sample | of CARFAC's "
           "throughput |\n|---|---|---|---|---|")
-    for (name, r, m), n in zip(rows, [*ns, 100, 100, 100, 100, 100], strict=True):
+    for (name, r, m), n in zip(rows, [*ns, 100, 100, 100, 100, 100, 100, 100], strict=True):
         per = 1e9 / (r * FS * n)
         print(f"| {name} | {r:.3g}x | {m:.3g} | {per:.3g} | {CARFAC_NS_PER_CHANNEL_SAMPLE / per:.3f} |")
     print(f"\nCARFAC C++ (cited, 83 channels, one thread): {CARFAC_NS_PER_CHANNEL_SAMPLE:g} ns per channel-sample")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        paper = hc.Cochlea.paper()
+        noisy = [rtf(paper, opts.seconds, noise=1e-9, fs=16000.0, level_db=60.0, per_layer=k)[0]
+                 for k in (False, True)]
+    print(f"\n60 s of 60 dB SPL noise through the paper chain at 16 kHz with noise = 1e-9 (a noisy emission's "
+          "spectrum): "
+          f"{60 / noisy[0]:.1f} s, the per-layer kernel {60 / noisy[1]:.1f} s in the same run "
+          f"({noisy[0] / noisy[1]:.2f}x)")
     print(f"\nworst oscillator's RMS envelope error (within {SHOWN_DB:g} dB of the loudest) against rtol = 1e-7, the "
-          "listen default cochlea (100 Greenwood channels, 10 chains), 0.3 s sounds\n")
+          "listen default cochlea (100 Greenwood channels up to 0.45 fs, 10 chains), 0.3 s sounds\n")
     print("| sound | rtol | envelope error | real-time factor |\n|---|---|---|---|")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for name, rtol, err, r in envelope_errors(default, (1e-4, 1e-3, 1e-2)):
+        for name, rtol, err, r in envelope_errors(default, (1e-4, SOUND_RTOL, 1e-3, 1e-2)):
             print(f"| {name} | {rtol:g} | {err:.2e} | {r:.3g}x |")
     print(f"\ncompute time ~ N^{expo:.2f} (N = 100-1000)")
     rss = [peak_rss(MEMORY.format(reps=k)) for k in (1, 10)]

@@ -8,9 +8,10 @@ ripple ~1e-6) whose passband starts at ``low_hz``; its delay of D samples is com
 Between samples the input is interpolated band-limited (Kaiser-windowed sinc, 2Q = 128 taps; error <= 1.3e-7 up
 to 0.465 fs) at the half steps of the integrator; this adds a delay of Q samples, also compensated.
 
-Integration. Lawson RK4 in the lab frame (``solvers.layered`` for interleaved chains, else
-``solvers.chain.integrate_sampled``): ``w_j (mu_j + i - s_j)`` is exact, ``s_j = 1.5 |u_j|^2`` at each sample's
-start (``chain.SHIFT``: the cubic's stiffness at most half once |u_j|^2 is steady), so the step is set by the
+Integration. Lawson RK4 in the lab frame (``solvers.wavefront`` for interleaved chains of narrow layers,
+``solvers.layered`` for wider ones, else ``solvers.chain.integrate_sampled``): ``w_j (mu_j + i - s_j)`` is exact,
+``s_j = 1.5 |u_j|^2`` at each sample's start (``chain.SHIFT``: the cubic's stiffness at most half once |u_j|^2 is
+steady), so the step is set by the
 model and the input, not by the sample rate: each sample takes ``m = 1, 2, 3, ...`` steps, the fewest with
 ``h Lambda <= c_h`` for the rate at its start, Lambda the largest detuning of an input frequency in (0, pi fs) from
 a CF plus the nonlinear rate ``w_j (|mu_j| + max(s_j, 3 X_j - s_j))``, X_j the larger of ``|u_j|^2`` and
@@ -45,6 +46,7 @@ from ..units import AMPLITUDE_UNITS, HZ, RAD_S, db_spl_to_amplitude
 from .analytic import INTERP_HALF, AnalyticFilter, analytic_peak, check_low_hz, default_low_hz, interpolator
 from .plan import (
     MAX_STEPS_PER_SAMPLE,
+    SOUND_RTOL,
     detuning,
     noise_intensity,
     sound_step_constant,
@@ -66,7 +68,9 @@ class Stream:
     samples, and no complex response; any rate up to the sample rate, on the exact rational grid
     ``fs / output_rate_hz = p / d`` (frame b holds samples ``b p // d`` to ``(b + 1) p // d``: 44 or 45 samples
     for 1 kHz at 44.1 kHz). ``noise`` (D, a scalar or one per oscillator) and ``seed``: complex white noise in each
-    section's forcing (:func:`run`); the same seed gives the same noise in any chunking.
+    section's forcing (:func:`run`); the same seed gives the same noise in any chunking. ``rtol``: 5e-4 unless
+    told (``plan.SOUND_RTOL``), the loosest at which the worst oscillator's envelope stayed within 1e-3 of an
+    exact run on every test sound; 1e-4 and below for a tighter reference.
     """
 
     cochlea: Cochlea
@@ -75,7 +79,7 @@ class Stream:
     input: str = "analytic"
     low_hz: float | None = None
     output_rate_hz: float | None = None
-    rtol: float = 1e-4
+    rtol: float = SOUND_RTOL
     noise: ArrayLike = 0.0
     seed: int = 0
     _state: dict = field(default_factory=dict, init=False, repr=False)
@@ -335,7 +339,7 @@ def progress_reporter(progress: bool | Callable[[int, int], None], total: int) -
 
 def run(cochlea: Cochlea, waveform: Waveform, output_rate_hz: float | None = None,
         progress: bool | Callable[[int, int], None] = False, *,
-        input: str = "analytic", low_hz: float | None = None, rtol: float = 1e-4, noise: ArrayLike = 0.0,
+        input: str = "analytic", low_hz: float | None = None, rtol: float = SOUND_RTOL, noise: ArrayLike = 0.0,
         seed: int = 0) -> xr.Dataset:
     """The response of every oscillator to ``waveform`` (one :class:`Stream`, the peak level taken from the
     sound): ``response`` (complex z_j(t)), ``envelope`` and ``envelope_db`` over ``time`` x ``oscillator``.

@@ -52,6 +52,16 @@ def substeps(cochlea: Cochlea, sample_rate_hz: float, peak_amplitude: float, rto
 MAX_STEPS_PER_SAMPLE = 8192
 
 
+#: The sound path's tolerance unless told (``Stream``, ``run``, ``listen_file``, ``hopfcochlea listen``): the
+#: loosest of 1e-4, 2e-4, 3e-4 and 5e-4 at which the worst oscillator's RMS envelope error of the ``listen``
+#: default cochlea (100 Greenwood channels up to 0.45 fs, 10 chains, 44.1 kHz; within 80 dB of the loudest, against
+#: rtol = 1e-7) stays within 1e-3 with a margin: at 5e-4, 3.6e-4 at worst over nine 0.3 s sounds (70 dB pink noise
+#: with a tone 1.2e-5, 80 dB white noise 6.0e-5, tones at 0.45 fs of 60 / 80 / 95 dB 1.4e-4 / 2.9e-4 / 2.3e-4, at
+#: 0.3 fs 8.4e-5, 100 Hz at 90 dB 7.1e-5, a 95 dB click 3.6e-4, two tones 4.8e-5); it takes 1.5x fewer steps than
+#: 1e-4. At 1e-3 the 0.45 fs tone reached 2.1e-3 (``benchmarks/bench_listen.py``).
+SOUND_RTOL = 5e-4
+
+
 def sound_step_constant(rtol: float) -> float:
     """``c_h = h Lambda`` of the sound engine: the two-tone engine's ``step_size_constant`` up to rtol = 1e-4
     (0.4 there, its cap), and ``0.4 (rtol / 1e-4)^(1/4)`` above, so that a looser tolerance takes longer steps
@@ -71,4 +81,5 @@ def step_counts(m_max: int) -> np.ndarray:
     return np.array(out, dtype=np.int64)
 
 
-__all__ = ["MAX_STEPS_PER_SAMPLE", "detuning", "noise_intensity", "sound_step_constant", "step_counts", "substeps"]
+__all__ = ["SOUND_RTOL", "MAX_STEPS_PER_SAMPLE", "detuning", "noise_intensity", "sound_step_constant", "step_counts",
+           "substeps"]

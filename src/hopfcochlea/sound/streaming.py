@@ -24,6 +24,7 @@ from .analytic import analytic_peak, default_low_hz
 from .audio import AudioFile
 from .cochleagram import Pooled
 from .listen import Stream, level_of_peak, progress_reporter
+from .plan import SOUND_RTOL
 from .waveform import DEFAULT_FULL_SCALE_DB, _level, active_level, active_window, level_scale
 
 
@@ -86,10 +87,12 @@ def listen_file(path: str | os.PathLike, cochlea: Cochlea, *, channel: int | str
                 output_rate_hz: float | None = None, out: str | os.PathLike | None = None, block_s: float = 1.0,
                 progress: bool | Callable[[int, int], None] = False, input: str = "analytic",
                 low_hz: float | None = None,
-                rtol: float = 1e-4) -> FileResult:
+                rtol: float = SOUND_RTOL) -> FileResult:
     """The sound in ``path`` (calibrated by ``level_db``, its RMS level in dB SPL, or ``full_scale_db``, the
     level of a digital full-scale sine, default 100) through ``cochlea`` as :func:`hopfcochlea.run` does, in
-    blocks of ``block_s`` seconds; the Dataset is written to ``out`` (netCDF) as it goes."""
+    blocks of ``block_s`` seconds; the Dataset is written to ``out`` (netCDF) as it goes. ``rtol``: 5e-4 unless
+    told, the loosest that keeps the ``listen`` default's envelope within 1e-3 of an exact run on any test sound
+    (``plan.SOUND_RTOL``, as for ``run``)."""
     if level_db is not None and full_scale_db is not None:
         raise InputError("level_db and full_scale_db: give one of them")
     if out is not None and Path(out).is_dir():
