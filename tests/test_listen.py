@@ -447,3 +447,25 @@ def test_the_layer_steps_the_docs_state():
     c = Cochlea(cf_rad_s=2 * np.pi * A * (10 ** (a * xall) - k), mu=-0.05, feeds=interleaved(150, 10))
     g = np.diag(c.small_signal_gain(c.cf_hz[50:]).gain_db.values[:, 50:])
     assert f"{g[10] - g[9]:.2f} and {g[20] - g[19]:.2f} dB at 10/11 and 20/21" in text
+
+
+def test_the_default_tolerance_keeps_the_listen_envelope_within_1e_3():
+    """The issue's accuracy for the defaults: the worst oscillator's RMS envelope error (within 80 dB of the
+    loudest) of the ``listen`` default cochlea at 44.1 kHz, at the default rtol, against rtol = 1e-7, on the two
+    hardest sounds of the benchmark's table: an 80 dB tone at 0.45 fs and a 95 dB click (2.9e-4 and 3.6e-4 over
+    0.3 s in ``bench_listen.py``)."""
+    from hopfcochlea.sound.listen import peak_db
+    from hopfcochlea.sound.plan import SOUND_RTOL
+
+    fs = 44100.0
+    c = Cochlea.greenwood(100, chains=10, high_hz=0.45 * fs)
+    assert Stream(c, fs).rtol == SOUND_RTOL == 5e-4
+    for w in (Waveform.tone(0.45 * fs, 80.0, 0.12, fs, ramp_s=0.005), Waveform.click(95.0, 0.12, fs, delay_s=0.03)):
+        env = {}
+        for rtol in (None, 1e-7):
+            s = Stream(c, fs, peak_db=peak_db(w), output_rate_hz=1050.0, **({} if rtol is None else {"rtol": rtol}))
+            env[rtol] = np.concatenate([s.process(w.samples).envelope.values, s.finish().envelope.values])
+        rms = np.sqrt(np.mean(env[1e-7] ** 2, axis=0))
+        shown = rms >= rms.max() * 1e-4
+        err = np.sqrt(np.mean((env[None] - env[1e-7]) ** 2, axis=0))[shown] / rms[shown]
+        assert err.max() <= 1e-3
