@@ -4,9 +4,10 @@ pass (docs/numerics.md Sec. 4.7).
 Within a sample every layer takes the same ``m`` Lawson RK4 steps, and layer l's step s needs only layer l - 1's
 stage states of step s. So in pass p = 0 .. m + L - 2 layer l takes its step s = p - l (when 0 <= s < m): the
 active layers are one contiguous range of lanes, driven by what the layers before them wrote in pass p - 1. One
-loop over all active lanes replaces L loops over one layer each (the paper chain: 4 lanes per loop; the
-``listen`` default: 12), so the vector units see long loops and the overhead of a loop is paid m + L - 1 times a
-sample instead of m L. Each lane's arithmetic, the step plan and the noise are ``integrate_layered``'s without
+loop over all active lanes replaces L loops over one layer each (one lane of four used per loop for the paper
+chain, 10 of 12 for the ``listen`` default), so the vector units see long loops, a layer needs no padding (its K
+lanes are followed directly by the next layer's), and the overhead of a loop is paid m + L - 1 times a sample
+instead of m L. Each lane's arithmetic, the step plan and the noise are ``integrate_layered``'s without
 ``multirate``, term for term and draw for draw: the results are the same to the last bit (tested).
 """
 
@@ -36,11 +37,11 @@ from .layered import (
 )
 from .noise import mix
 
-#: The widest layer (padded lanes) that ``Stream`` sweeps as a wavefront; wider layers fill the vector units on
-#: their own, and there ``layered.integrate_layered`` (with its multirate plan from 64 lanes) was as fast or faster.
-#: Measured, best of 3, 0.5 s of 70 dB noise at 44.1 kHz against the faster of the per-layer kernels: the paper chain
-#: (4 lanes) 2.5x, the ``listen`` default (10 chains, 12 lanes) 1.6x, one chain of 100 sections 3.2x; 16 and 32
-#: lanes 0.97x and 0.76x (benchmarks/bench_listen.py).
+#: The widest layer (in lanes padded to 4) that ``Stream`` sweeps as a wavefront. Wider layers fill the vector
+#: units on their own, and there ``layered.integrate_layered`` (with its slower apical layers from 64 lanes) was as
+#: fast or faster: 0.97x and 0.76x for the wavefront at 16 and 32 lanes (a first, padded version; best of 3,
+#: 0.5 s of 70 dB noise at 44.1 kHz). Narrower: the ``listen`` default (10 chains) 1.43-1.80x and 60 s of noisy
+#: sound through the paper chain at 16 kHz 2.44-2.58x the per-layer kernel in the same runs (bench_listen.py).
 WAVEFRONT_LANES = 12
 
 
