@@ -86,6 +86,11 @@ SOUNDS = {
     "tone at 0.45 fs, 80 dB": lambda: hc.Waveform.tone(0.45 * FS, 80.0, 0.3, FS, ramp_s=0.005),
     "click 95 dB (peak-equivalent)": lambda: hc.Waveform.click(95.0, 0.3, FS, delay_s=0.05),
     "two tones 2000/2400 Hz, 70/80 dB": lambda: hc.Waveform.tones([2000.0, 2400.0], [70.0, 80.0], 0.3, FS),
+    # two an independent review found (loud, near Nyquist): over 1e-3 at rtol 5e-4, and the burst at 1e-4 too
+    "tone at 0.44 fs, 90 dB": lambda: hc.Waveform.tone(0.44 * FS, 90.0, 0.3, FS),
+    "20 ms burst at 18 kHz, 90 dB": lambda: hc.Waveform.concat([
+        hc.Waveform(np.zeros(int(0.02 * FS)), FS), hc.Waveform.tone(18000.0, 90.0, 0.02, FS, ramp_s=0.002),
+        hc.Waveform(np.zeros(int(0.26 * FS)), FS)]),
 }
 #: Oscillators counted in the envelope error: those within the cochleagram's 80 dB of the loudest (a response
 #: 120 dB down, where the relative error of any integrator grows, is not what a person looks at).
@@ -150,10 +155,9 @@ def main() -> None:
         rows.append(("N = 100 (10 chains), the per-layer kernel (the wavefront's baseline, same run)", r, m))
         r, m = rtf(default, opts.seconds, output_rate_hz=None)
         rows.append(("N = 100 (10 chains), full-rate complex response (no decimation)", r, m))
-        for rtol in (SOUND_RTOL, 1e-3, 1e-2):
+        for rtol in (5e-4, 1e-3, 1e-2):
             r, m = rtf(default, opts.seconds, rtol=rtol)
-            rows.append((f"N = 100 (10 chains), rtol = {rtol:g}" + (" (the default)" if rtol == SOUND_RTOL else ""),
-                         r, m))
+            rows.append((f"N = 100 (10 chains), rtol = {rtol:g}", r, m))
     expo = np.polyfit(np.log(ns[1:]), np.log(times[1:]), 1)[0]
     print(f"44.1 kHz white noise at 70 dB SPL, {opts.seconds:g} s per measurement after {PRIME_S:g} s\n")
     print("| cochlea | real-time factor | mean steps per sample | ns per channel-sample | of CARFAC's "
@@ -176,7 +180,7 @@ def main() -> None:
     print("| sound | rtol | envelope error | real-time factor |\n|---|---|---|---|")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for name, rtol, err, r in envelope_errors(default, (1e-4, SOUND_RTOL, 1e-3, 1e-2)):
+        for name, rtol, err, r in envelope_errors(default, (SOUND_RTOL, 5e-4, 1e-3, 1e-2)):
             print(f"| {name} | {rtol:g} | {err:.2e} | {r:.3g}x |")
     print(f"\ncompute time ~ N^{expo:.2f} (N = 100-1000)")
     rss = [peak_rss(MEMORY.format(reps=k)) for k in (1, 10)]

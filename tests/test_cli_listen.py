@@ -48,18 +48,18 @@ def test_listen_writes_the_dataset_the_cochleagram_and_a_summary(tmp_path, sine_
 
 def test_a_looser_rtol_takes_fewer_steps(sine_wav, capsys):
     """``--rtol`` reaches the engine: 1e-2 takes fewer than half the steps per sample of 1e-4, and without it the
-    run is the one at 5e-4, ``SOUND_RTOL`` (its accuracy: ``test_listen.test_a_looser_rtol_takes_longer_steps_and_
+    run is the one at ``SOUND_RTOL`` (its accuracy: ``test_listen.test_a_looser_rtol_takes_longer_steps_and_
     stays_within_it`` and ``test_the_default_tolerance_keeps_the_listen_envelope_within_1e_3``)."""
     from hopfcochlea.sound.plan import SOUND_RTOL
 
     steps = {}
-    for rtol in ("1e-4", "5e-4", "1e-2", None):
+    for rtol in ("1e-4", "1e-2", None):
         code, stdout, err = run(["listen", str(sine_wav), "--n", "12", "--low-hz", "300", "--high-hz", "6000",
                                  "--chains", "3", "--json", *(["--rtol", rtol] if rtol else [])], capsys)
         assert code == 0, err
         steps[rtol] = json.loads(stdout)["steps_per_sample"]
     assert steps["1e-2"] < 0.5 * steps["1e-4"]
-    assert SOUND_RTOL == 5e-4 and steps[None] == steps["5e-4"] < steps["1e-4"]
+    assert SOUND_RTOL == 1e-4 and steps[None] == steps["1e-4"]
 
 
 def _bad(tmp_path, kind):

@@ -451,16 +451,17 @@ def test_the_layer_steps_the_docs_state():
 
 def test_the_default_tolerance_keeps_the_listen_envelope_within_1e_3():
     """The issue's accuracy for the defaults: the worst oscillator's RMS envelope error (within 80 dB of the
-    loudest) of the ``listen`` default cochlea at 44.1 kHz, at the default rtol, against rtol = 1e-7, on the two
-    hardest sounds of the benchmark's table: an 80 dB tone at 0.45 fs and a 95 dB click (2.9e-4 and 3.6e-4 over
-    0.3 s in ``bench_listen.py``)."""
+    loudest) of the ``listen`` default cochlea at 44.1 kHz, at the default rtol, against rtol = 1e-7, on hard
+    sounds: an 80 dB tone at 0.45 fs, a 90 dB tone at 0.44 fs and a 95 dB click (7.5e-5, 4.0e-4 and 6.6e-5 at
+    1e-4; the 90 dB tone is 6.2e-3 at 5e-4, which is why the default is not looser; ``plan.SOUND_RTOL``)."""
     from hopfcochlea.sound.listen import peak_db
     from hopfcochlea.sound.plan import SOUND_RTOL
 
     fs = 44100.0
     c = Cochlea.greenwood(100, chains=10, high_hz=0.45 * fs)
-    assert Stream(c, fs).rtol == SOUND_RTOL == 5e-4
-    for w in (Waveform.tone(0.45 * fs, 80.0, 0.12, fs, ramp_s=0.005), Waveform.click(95.0, 0.12, fs, delay_s=0.03)):
+    assert Stream(c, fs).rtol == SOUND_RTOL == 1e-4
+    for w in (Waveform.tone(0.45 * fs, 80.0, 0.12, fs, ramp_s=0.005), Waveform.tone(0.44 * fs, 90.0, 0.12, fs),
+              Waveform.click(95.0, 0.12, fs, delay_s=0.03)):
         env = {}
         for rtol in (None, 1e-7):
             s = Stream(c, fs, peak_db=peak_db(w), output_rate_hz=1050.0, **({} if rtol is None else {"rtol": rtol}))

@@ -118,9 +118,8 @@ def listen(
                                                          "cochleagram's]")] = None,
     full_rate: Annotated[bool, typer.Option("--full-rate", help="store the complex response z_j(t) at the sample "
                                             "rate instead of the envelope")] = False,
-    rtol: Annotated[float | None, typer.Option("--rtol", help="relative tolerance of the integration, 1e-10..1e-2 "
-                                               "(looser is faster: the step grows as rtol^(1/4)) [default: 5e-4, "
-                                               "which keeps the envelope within 1e-3]")] = None,
+    rtol: Annotated[float, typer.Option("--rtol", help="relative tolerance of the integration, 1e-10..1e-2 "
+                                        "(looser is faster: the step grows as rtol^(1/4))")] = 1e-4,
     out: Annotated[Path | None, typer.Option("--out", help="netCDF file of the result")] = None,
     plot: Annotated[Path | None, typer.Option("--plot", help="PNG cochleagram")] = None,
     as_json: JSON_OPT = False,
@@ -143,8 +142,7 @@ def listen(
     capped = high_hz is None and cf_map is not CfMap.paper and _default_high_hz(path) < HIGHEST_CF_HZ
     res = named(lambda: listen_file(path, cochlea, channel=_channel(channel), level_db=level_db,
                                     full_scale_db=full_scale_db, output_rate_hz=output_rate_hz, out=out,
-                                    progress=_long_sound(path), **({} if rtol is None else {"rtol": rtol})),
-                OPTION_NAMES)
+                                    progress=_long_sound(path), rtol=rtol), OPTION_NAMES)
     written = [res.written] if res.written is not None else []
     if plot is not None:
         from ..experiments.render import render_png

@@ -68,9 +68,8 @@ class Stream:
     samples, and no complex response; any rate up to the sample rate, on the exact rational grid
     ``fs / output_rate_hz = p / d`` (frame b holds samples ``b p // d`` to ``(b + 1) p // d``: 44 or 45 samples
     for 1 kHz at 44.1 kHz). ``noise`` (D, a scalar or one per oscillator) and ``seed``: complex white noise in each
-    section's forcing (:func:`run`); the same seed gives the same noise in any chunking. ``rtol``: 5e-4 unless
-    told (``plan.SOUND_RTOL``), the loosest at which the worst oscillator's envelope stayed within 1e-3 of an
-    exact run on every test sound; 1e-4 and below for a tighter reference.
+    section's forcing (:func:`run`); the same seed gives the same noise in any chunking. ``rtol``: 1e-4 unless
+    told (``plan.SOUND_RTOL``: the envelope errors measured at it, and at looser ones, are listed there).
     """
 
     cochlea: Cochlea

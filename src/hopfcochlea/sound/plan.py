@@ -52,14 +52,15 @@ def substeps(cochlea: Cochlea, sample_rate_hz: float, peak_amplitude: float, rto
 MAX_STEPS_PER_SAMPLE = 8192
 
 
-#: The sound path's tolerance unless told (``Stream``, ``run``, ``listen_file``, ``hopfcochlea listen``): the
-#: loosest of 1e-4, 2e-4, 3e-4 and 5e-4 at which the worst oscillator's RMS envelope error of the ``listen``
-#: default cochlea (100 Greenwood channels up to 0.45 fs, 10 chains, 44.1 kHz; within 80 dB of the loudest, against
-#: rtol = 1e-7) stays within 1e-3 with a margin: at 5e-4, 3.6e-4 at worst over nine 0.3 s sounds (70 dB pink noise
-#: with a tone 1.2e-5, 80 dB white noise 6.0e-5, tones at 0.45 fs of 60 / 80 / 95 dB 1.4e-4 / 2.9e-4 / 2.3e-4, at
-#: 0.3 fs 8.4e-5, 100 Hz at 90 dB 7.1e-5, a 95 dB click 3.6e-4, two tones 4.8e-5); it takes 1.5x fewer steps than
-#: 1e-4. At 1e-3 the 0.45 fs tone reached 2.1e-3 (``benchmarks/bench_listen.py``).
-SOUND_RTOL = 5e-4
+#: The sound path's tolerance unless told (``Stream``, ``run``, ``listen_file``, ``hopfcochlea listen``). The
+#: worst oscillator's RMS envelope error of the ``listen`` default cochlea (100 Greenwood channels up to 0.45 fs,
+#: 10 chains, 44.1 kHz; within 80 dB of the loudest, against rtol = 1e-7) at 1e-4 / 5e-4: 3.4e-4 / 3.3e-3 for a 90 dB
+#: tone at 0.40 fs, 4.0e-4 / 6.2e-3 at 0.44 fs, 7.6e-5 / 1.8e-3 at 0.30 fs, 7.5e-5 / 2.9e-4 for an 80 dB tone at
+#: 0.45 fs, 6.6e-5 / 3.6e-4 for a 95 dB click, below 1e-4 / 1e-4 on noise, chirps and two tones; 4.8e-3 / 2.2e-2 for
+#: a 20 ms burst at 18 kHz and 90 dB (1.5e-3 / 1.2e-2 at 80 dB), at sections 77-80 dB below the loudest (within
+#: 60 dB: 7.3e-4). 5e-4 would take 1.5x fewer steps, but loud tones near Nyquist put it over 1e-3: the default
+#: stays 1e-4 (benchmarks/bench_listen.py and an independent review's 17 sounds).
+SOUND_RTOL = 1e-4
 
 
 def sound_step_constant(rtol: float) -> float:

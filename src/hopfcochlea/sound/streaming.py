@@ -90,9 +90,8 @@ def listen_file(path: str | os.PathLike, cochlea: Cochlea, *, channel: int | str
                 rtol: float = SOUND_RTOL) -> FileResult:
     """The sound in ``path`` (calibrated by ``level_db``, its RMS level in dB SPL, or ``full_scale_db``, the
     level of a digital full-scale sine, default 100) through ``cochlea`` as :func:`hopfcochlea.run` does, in
-    blocks of ``block_s`` seconds; the Dataset is written to ``out`` (netCDF) as it goes. ``rtol``: 5e-4 unless
-    told, the loosest that keeps the ``listen`` default's envelope within 1e-3 of an exact run on any test sound
-    (``plan.SOUND_RTOL``, as for ``run``)."""
+    blocks of ``block_s`` seconds; the Dataset is written to ``out`` (netCDF) as it goes. ``rtol``: 1e-4 unless
+    told, as for ``run`` (``plan.SOUND_RTOL``)."""
     if level_db is not None and full_scale_db is not None:
         raise InputError("level_db and full_scale_db: give one of them")
     if out is not None and Path(out).is_dir():
