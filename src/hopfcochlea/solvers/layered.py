@@ -30,7 +30,7 @@ from .chain import (
 
 # (numba's cache of this module does not notice a change to these: after editing chain.py, delete the
 # __pycache__/*.nbi files here too; an install replaces every file and so every cache)
-from .noise import mix, normal_pair, step_key
+from .noise import mix, normal_pair, sample_key
 
 #: Lanes a row holds (a layered cochlea of more padded lanes goes to the generic kernel). A constant, so that the
 #: compiler knows the distance between rows; 8 more than a power of two, so that rows do not share cache sets.
@@ -199,28 +199,16 @@ def _plan(need, KP, fs, c_h, counts, half, lo_need):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _kick_layers(S, lo, hi, osc, sig, base, p, layer_of):
-    """``_kick`` of the lanes ``lo .. hi``, lane j at step ``p - layer_of[j]`` of the sample whose key before the
-    step is ``base`` (``noise.step_key(seed, sample, step) = noise.mix(base ^ step)``; the wavefront's pass:
-    every layer at its own step). The key is mixed per lane rather than gathered per layer: a gather does not
-    vectorise (measured 40 ns a lane against 7)."""
+def _kick(S, lo, hi, osc, sig, base, p, layer_of):
+    """The noise of a step added to the lanes ``lo .. hi``: lane j, at step ``p - layer_of[j]`` of the sample
+    whose key is ``base = noise.sample_key(seed, sample)``, gets ``sig[j] (n1 + i n2)``, the
+    ``noise.normal_pair(mix(base ^ step), osc[j])`` of its oscillator ``osc[j]`` (``chain.integrate_sampled``'s
+    draws, bit for bit: ``noise.step_key``). ``layer_of`` is 0 where all lanes take the same step, each lane's layer
+    in the wavefront's pass. No branch (idle lanes have ``sig = 0``), and each lane mixes its own key (gathering a
+    key per layer did not vectorise: 40 ns a lane against 7), so the draws run in vector instructions."""
     for i in range(hi - lo):
         j = np.uint64(lo) + np.uint64(i)
-        key = mix(base ^ np.uint64(p - layer_of[j]))
-        n1, n2 = normal_pair(key, osc[j])
-        S[j] += sig[j] * n1
-        S[j + R1] += sig[j] * n2
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def _kick(S, lo, hi, osc, sig, key):
-    """The noise of a step added to the lanes ``lo .. hi``: lane j gets ``sig[j] (n1 + i n2)``, the
-    ``noise.normal_pair(key, osc[j])`` of its oscillator ``osc[j]`` under the step's ``key``
-    (``chain.integrate_sampled``'s draws, bit for bit). No branch (idle lanes have ``sig = 0``), so the draws run
-    in vector instructions."""
-    for i in range(hi - lo):
-        j = np.uint64(lo) + np.uint64(i)
-        n1, n2 = normal_pair(key, osc[j])
+        n1, n2 = normal_pair(mix(base ^ np.uint64(p - layer_of[j])), osc[j])
         S[j] += sig[j] * n1
         S[j + R1] += sig[j] * n2
 
@@ -259,6 +247,7 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
         lane[j] = (j // K) * KP + j % K
     noisy = sigma.size > 0
     osc, lsig = _lane_noise(lane, L * KP, sigma)
+    same_step = np.zeros(L * KP, dtype=np.int64)  # _kick's layer_of: every lane at the step of the loop
     NP = L * KP
     # rows of LANES lanes, of which the first NP are used (np.empty: the rest is never touched)
     S = np.empty(ROWS * LANES)
@@ -316,6 +305,7 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
         m = counts[level]
         h = 1.0 / (m * fs)
         interpolate(2 * m, abuf[r : r + n_taps], weights[level], Fr, Fi)
+        base = sample_key(seed, g0 + r)  # noise.step_key(seed, g0 + r, s) = mix(base ^ s)
         _factors(S, EL[level, 0], EL[level, 1], 0, b * KP, 0.5 * h)
         if b < L:
             _factors(S, EL[half[level], 0], EL[half[level], 1], b * KP, NP, h)
@@ -335,7 +325,7 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
                 else:
                     _layer_step(S, X, layer * KP, KP, h, g, 8, 0)
             if noisy:
-                _kick(S, 0, b * KP, osc, lsig[level], step_key(seed, g0 + r, s))
+                _kick(S, 0, b * KP, osc, lsig[level], base, s, same_step)
             if b < L:  # layer b - 1's state at t, t + h, t + 2h drive the slower layers
                 z = (8 if (b - 1) % 2 == 0 else 0) * LANES  # the set layer b - 1 wrote
                 last = (b - 1) * KP
@@ -355,7 +345,7 @@ def integrate_layered(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_leve
                         else:
                             _layer_step(S, X, (b + k) * KP, KP, 2.0 * h, kappa, 8, 0)
                     if noisy:
-                        _kick(S, b * KP, NP, osc, lsig[half[level]], step_key(seed, g0 + r, s))
+                        _kick(S, b * KP, NP, osc, lsig[half[level]], base, s, same_step)
         if not _finite_lanes(S, NP):
             bad = r
             break

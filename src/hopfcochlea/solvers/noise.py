@@ -26,11 +26,17 @@ def mix(x):
     return x ^ (x >> np.uint64(31))
 
 
+@njit(cache=True, nogil=True, inline="always")
+def sample_key(seed, sample):
+    """The key of (``seed``, input ``sample``): one ``mix`` per counter, the seed first (seed ^ sample would give
+    seed 1 at sample 0 the draws of seed 0 at sample 1)."""
+    return mix(mix(np.uint64(seed)) ^ np.uint64(sample))
+
+
 @njit(cache=True, nogil=True)
 def step_key(seed, sample, step):
-    """The key of every draw of (``seed``, input ``sample``, ``step``): one ``mix`` per counter, the seed first
-    (seed ^ sample would give seed 1 at sample 0 the draws of seed 0 at sample 1)."""
-    return mix(mix(mix(np.uint64(seed)) ^ np.uint64(sample)) ^ np.uint64(step))
+    """The key of every draw of (``seed``, input ``sample``, ``step``): ``mix(sample_key ^ step)``."""
+    return mix(sample_key(seed, sample) ^ np.uint64(step))
 
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")
@@ -112,5 +118,5 @@ def noise_scales(cf: np.ndarray, mu: np.ndarray, D: np.ndarray, h: np.ndarray) -
     return cf * np.sqrt(D * np.outer(h, np.ones_like(cf)) * phi)
 
 
-__all__ = ["cos_sin_turn", "gaussian_pair", "log_unit", "mix", "noise_scales", "normal_pair",
+__all__ = ["cos_sin_turn", "gaussian_pair", "log_unit", "mix", "noise_scales", "normal_pair", "sample_key",
            "step_key"]

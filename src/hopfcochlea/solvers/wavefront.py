@@ -30,12 +30,12 @@ from .layered import (
     ROWS,
     _factors,
     _finite_lanes,
-    _kick_layers,
+    _kick,
     _lane_noise,
     _rate,
     layer_lanes,
 )
-from .noise import mix
+from .noise import sample_key
 
 #: The widest layer (in lanes padded to 4) that ``Stream`` sweeps as a wavefront. Wider layers fill the vector
 #: units on their own, and there ``layered.integrate_layered`` (with its slower apical layers from 64 lanes) was as
@@ -156,7 +156,7 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
         interpolate(2 * m, abuf[r : r + n_taps], weights[level], Fr, Fi)
         _factors(S, EL[level, 0], EL[level, 1], 0, NP, 0.5 * h)
         Xin, Xout = Xa, Xb
-        base = mix(mix(np.uint64(seed)) ^ np.uint64(g0 + r))  # step_key(seed, sample, s) = mix(base ^ s)
+        base = sample_key(seed, g0 + r)  # noise.step_key(seed, sample, s) = mix(base ^ s)
         for p in range(m + L - 1):
             if p < m:  # the first layer's drive: the input at the four stages of step p
                 far, fai, fbr, fbi = Fr[2 * p], Fi[2 * p], Fr[2 * p + 1], Fi[2 * p + 1]
@@ -171,7 +171,7 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
             last = min(L - 1, p)
             _wave_step(S, G, Xin, Xout, first * KP, (last - first + 1) * KP, KP, h)
             if noisy:
-                _kick_layers(S, first * KP, (last + 1) * KP, osc, lsig[level], base, p, layer_of)
+                _kick(S, first * KP, (last + 1) * KP, osc, lsig[level], base, p, layer_of)
             Xin, Xout = Xout, Xin
         if not _finite_lanes(S, NP):
             bad = r
