@@ -36,7 +36,7 @@ PRIME_S = 0.5
 
 
 def rtf(cochlea: hc.Cochlea, seconds: float, generic: bool = False, repeats: int = 3, rtol: float = 1e-4,
-        output_rate_hz: float | None = 1050.0, per_layer: bool = False, noise: float = 0.0,
+        output_rate_hz: float | None = 1050.0, noise: float = 0.0,
         fs: float = FS, level_db: float = 70.0) -> tuple[float, float]:
     """Seconds of audio per second of compute, the best of ``repeats`` runs (the shared machine only ever slows a
     run down), and the mean steps per sample of the timed part. Each run primes its stream with ``PRIME_S`` of
@@ -51,8 +51,6 @@ def rtf(cochlea: hc.Cochlea, seconds: float, generic: bool = False, repeats: int
         s = Stream(cochlea, fs, peak_db=peak, output_rate_hz=output_rate_hz, rtol=rtol, noise=noise)
         if generic:
             s._state["layers"] = 0
-        if per_layer:
-            s._state["wavefront"] = False
         s.process(w.samples[:n0])
         before = s._state["steps"], s._state["samples"]
         t = time.perf_counter()
@@ -151,8 +149,6 @@ def main() -> None:
         default = hc.Cochlea.greenwood(100, chains=10, high_hz=0.45 * FS)  # the listen default at 44.1 kHz
         r, m = rtf(default, opts.seconds, generic=True)
         rows.append(("N = 100 (10 chains), the generic complex-valued kernel (baseline, same run)", r, m))
-        r, m = rtf(default, opts.seconds, per_layer=True)
-        rows.append(("N = 100 (10 chains), the per-layer kernel (the wavefront's baseline, same run)", r, m))
         r, m = rtf(default, opts.seconds, output_rate_hz=None)
         rows.append(("N = 100 (10 chains), full-rate complex response (no decimation)", r, m))
         for rtol in (5e-4, 1e-3, 1e-2):
@@ -162,19 +158,17 @@ def main() -> None:
     print(f"44.1 kHz white noise at 70 dB SPL, {opts.seconds:g} s per measurement after {PRIME_S:g} s\n")
     print("| cochlea | real-time factor | mean steps per sample | ns per channel-sample | of CARFAC's "
           "throughput |\n|---|---|---|---|---|")
-    for (name, r, m), n in zip(rows, [*ns, 100, 100, 100, 100, 100, 100, 100], strict=True):
+    for (name, r, m), n in zip(rows, [*ns, 100, 100, 100, 100, 100, 100], strict=True):
         per = 1e9 / (r * FS * n)
         print(f"| {name} | {r:.3g}x | {m:.3g} | {per:.3g} | {CARFAC_NS_PER_CHANNEL_SAMPLE / per:.3f} |")
     print(f"\nCARFAC C++ (cited, 83 channels, one thread): {CARFAC_NS_PER_CHANNEL_SAMPLE:g} ns per channel-sample")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         paper = hc.Cochlea.paper()
-        noisy = [rtf(paper, opts.seconds, noise=1e-9, fs=16000.0, level_db=60.0, per_layer=k)[0]
-                 for k in (False, True)]
+        noisy = rtf(paper, opts.seconds, noise=1e-9, fs=16000.0, level_db=60.0)[0]
     print(f"\n60 s of 60 dB SPL noise through the paper chain at 16 kHz with noise = 1e-9 (a noisy emission's "
           "spectrum): "
-          f"{60 / noisy[0]:.1f} s, the per-layer kernel {60 / noisy[1]:.1f} s in the same run "
-          f"({noisy[0] / noisy[1]:.2f}x)")
+          f"{60 / noisy:.1f} s")
     print(f"\nworst oscillator's RMS envelope error (within {SHOWN_DB:g} dB of the loudest) against rtol = 1e-7, the "
           "listen default cochlea (100 Greenwood channels up to 0.45 fs, 10 chains), 0.3 s sounds\n")
     print("| sound | rtol | envelope error | real-time factor |\n|---|---|---|---|")

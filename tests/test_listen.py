@@ -68,32 +68,12 @@ def test_the_layered_kernel_is_the_generic_one():
     w = Waveform.noise(75.0, 0.08, FS, seed=3) + Waveform.click(90.0, 0.08, FS, delay_s=0.03)
     fast = Stream(c, FS, peak_db=peak_db(w))
     slow = Stream(c, FS, peak_db=peak_db(w))
-    assert fast._state["layers"] == 4 and fast._state["wavefront"]  # narrow layers: swept as a wavefront
+    assert fast._state["layers"] == 4 and not fast._state["multirate"]
     slow._state["layers"] = 0
     a = np.concatenate([fast.process(w.samples).response.values, fast.finish().response.values])
     b = np.concatenate([slow.process(w.samples).response.values, slow.finish().response.values])
     assert fast.steps_per_sample == slow.steps_per_sample > 1
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(b).max())
-
-
-@pytest.mark.parametrize("noise", [0.0, 2e-6])
-def test_the_wavefront_sweep_is_the_per_layer_kernel_bit_for_bit(noise):
-    """``solvers.wavefront`` reorders the per-layer kernel's work (all layers of a pass in one loop), not its
-    arithmetic: the response, the decimated envelope and the noise draws are the same to the last bit, for the
-    paper's chain and for interleaved chains with a partial last layer."""
-    from hopfcochlea.sound.listen import peak_db
-
-    w = Waveform.noise(75.0, 0.05, FS, seed=3) + Waveform.click(90.0, 0.05, FS, delay_s=0.02)
-    for c in (Cochlea.paper(), Cochlea.greenwood(22, 100.0, 7000.0, chains=4)):
-        for rate in (None, 1000.0):
-            runs = []
-            for wavefront in (True, False):
-                s = Stream(c, FS, peak_db=peak_db(w), output_rate_hz=rate, noise=noise, seed=7)
-                assert s._state["wavefront"]
-                s._state["wavefront"] = wavefront
-                s._state["multirate"] = False
-                runs.append(np.concatenate([s.process(w.samples).envelope.values, s.finish().envelope.values]))
-            np.testing.assert_array_equal(runs[0], runs[1])
 
 
 def test_two_tones_from_a_wav_file_match_the_steady_state(tmp_path):
@@ -303,7 +283,6 @@ def test_slower_apical_layers_keep_the_exact_cascade():
     for multirate in (True, False):
         s = Stream(c, fs, peak_db=peak_db(w))
         s._state["multirate"] = multirate
-        s._state["wavefront"] = False  # the per-layer kernel, whose plan has slower layers
         parts = [s.process(w.samples), s.finish()]
         env = np.concatenate([p.envelope.values for p in parts])
         settled = env[-int(0.3 * fs) : -int(0.2 * fs)].mean(axis=0)  # before the Hilbert filter meets the end
@@ -332,7 +311,6 @@ def test_slower_apical_layers_follow_the_fine_step_response():
     for multirate, rtol in ((True, 1e-4), (False, 1e-4), (False, 1e-9)):
         s = Stream(c, fs, peak_db=peak_db(w), rtol=rtol)
         s._state["multirate"] = multirate
-        s._state["wavefront"] = False  # the per-layer kernel, whose plan has slower layers
         runs[multirate, rtol] = (np.concatenate([s.process(w.samples).response.values,
                                                  s.finish().response.values]), s.steps_per_sample)
     z, steps = runs[True, 1e-4]
@@ -353,7 +331,6 @@ def test_any_chunking_equals_the_one_shot_run_with_slower_layers():
     for sizes in ([w.n_samples], [1, 1, 2, *np.random.default_rng(1).integers(1, 400, 200)]):
         s = Stream(c, fs, peak_db=peak_db(w))
         s._state["multirate"] = True
-        s._state["wavefront"] = False
         parts = _feed(s, w.samples, sizes)
         out.append((np.concatenate([p.response.values for p in parts]), s.steps_per_sample))
     (one, steps_one), (chunked, steps_chunked) = out

@@ -1,14 +1,14 @@
-"""``layered.integrate_layered`` (one rate) swept as a wavefront: every layer of a sample in one vector loop per
-pass (docs/numerics.md Sec. 4.7).
+"""The sampled-sound kernel of layered chains (``solvers.layered``'s layout), swept as a wavefront
+(docs/numerics.md Sec. 4.7).
 
 Within a sample every layer takes the same ``m`` Lawson RK4 steps, and layer l's step s needs only layer l - 1's
 stage states of step s. So in pass p = 0 .. m + L - 2 layer l takes its step s = p - l (when 0 <= s < m): the
 active layers are one contiguous range of lanes, driven by what the layers before them wrote in pass p - 1. One
-loop over all active lanes replaces L loops over one layer each (one lane of four used per loop for the paper
-chain, 10 of 12 for the ``listen`` default), so the vector units see long loops, a layer needs no padding (its K
-lanes are followed directly by the next layer's), and the overhead of a loop is paid m + L - 1 times a sample
-instead of m L. Each lane's arithmetic, the step plan and the noise are ``integrate_layered``'s without
-``multirate``, term for term and draw for draw: the results are the same to the last bit (tested).
+loop over all active lanes replaces L loops over one layer each, so the vector units see long loops, a layer
+needs no padding (its K lanes are followed directly by the next layer's), and the overhead of a loop is paid
+m + L - 1 times a sample instead of m L. It replaced a kernel that looped over one padded layer at a time and
+gave the same numbers to the last bit (tested with and without noise, at one rate and with slower layers, before
+that kernel was removed): the ``listen`` default ran 1.43-1.80x faster, one chain of 100 sections 2.4x.
 """
 
 from __future__ import annotations
@@ -32,31 +32,26 @@ from .layered import (
     _finite_lanes,
     _kick,
     _lane_noise,
+    _plan,
     _rate,
+    half_levels,
     layer_lanes,
 )
 from .noise import sample_key
 
-#: The widest layer (in lanes padded to 4) that ``Stream`` sweeps as a wavefront. Wider layers fill the vector
-#: units on their own, and there ``layered.integrate_layered`` (with its slower apical layers from 64 lanes) was as
-#: fast or faster: 0.97x and 0.76x for the wavefront at 16 and 32 lanes (a first, padded version; best of 3,
-#: 0.5 s of 70 dB noise at 44.1 kHz). Narrower: the ``listen`` default (10 chains) 1.43-1.80x and 60 s of noisy
-#: sound through the paper chain at 16 kHz 2.44-2.58x the per-layer kernel in the same runs (bench_listen.py).
-WAVEFRONT_LANES = 12
-
 
 def wavefront_fits(n: int, k: int) -> bool:
-    """Whether ``Stream`` sweeps ``n`` oscillators in layers of ``k`` as a wavefront: narrow layers
-    (``WAVEFRONT_LANES``) whose lanes and the input's fit the rows."""
-    return layer_lanes(k) <= WAVEFRONT_LANES and -(-n // k) * k + k <= LANES
+    """Whether ``n`` oscillators in layers of ``k`` (and the input's slot) fit the rows; else ``Stream`` takes the
+    generic kernel (``chain.integrate_sampled``)."""
+    return -(-n // k) * k + k <= LANES
 
 
 @njit(cache=True, nogil=True, fastmath={"contract"})
 def _wave_step(S, G, Xin, Xout, lo, n, KP, h):
-    """One Lawson RK4 step of the lanes ``lo .. lo + n`` of ``S``, lane j driven by ``G[j]`` times the stage
-    states at ``Xin[j]`` (rows of 8: Re, Im of stages 1-4; lane j - KP's, or the input for the first layer), its
-    own stage states written to ``Xout[j + KP]`` (the drive of lane j + KP in the next pass). The arithmetic is
-    ``layered._layer_step``'s."""
+    """One Lawson RK4 step (``time_domain.lawson_rk4``, in real arithmetic, the shift in row 10) of the lanes
+    ``lo .. lo + n`` of ``S``, lane j driven by ``G[j]`` times the stage states at ``Xin[j]`` (rows of 8: Re, Im of
+    stages 1-4; lane j - KP's, or the input for the first layer), its own stage states written to
+    ``Xout[j + KP]`` (the drive of lane j + KP in the next pass)."""
     hh = 0.5 * h
     h6 = h / 6.0
     for i in range(n):
@@ -96,10 +91,17 @@ def _wave_step(S, G, Xin, Xout, lo, n, KP, h):
 
 @njit(cache=True, nogil=True)
 def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_levels, fs, c_h, detune, out, used,
-                        lengths, skip, power, acc, tally, sigma, seed, g0):
-    """``layered.integrate_layered`` without ``multirate`` (same arguments, same result to the last bit), the
-    layers of each sample swept as a wavefront (module docstring). ``used[r]`` counts half steps summed over the
-    layers, ``2 L m``, as there."""
+                        lengths, skip, power, acc, tally, sigma, seed, g0, multirate):
+    """``chain.integrate_sampled`` (same arguments, and ``K``: oscillator j driven by j - K, the first K by the
+    input) for K interleaved chains, the layers of each sample swept as a wavefront (module docstring); at one
+    rate it gives ``chain.integrate_sampled``'s steps and numbers to round-off (tested). With ``multirate`` the
+    sample's plan (``layered._plan``, its cost counted in lanes padded to 4) may give the layers from b on half the
+    steps: the first b layers are swept
+    over the m steps, layer b - 1's state recorded at each step's end, then the others over m / 2 steps of 2h,
+    the first of them driven at its stages t, t + h, t + h, t + 2h by those states (the per-layer kernel's
+    drive: the chain is feed-forward, so their input is a known function of time, sampled to 4th order; a slower
+    layer's step k takes the noise of the fine step 2k + 1). ``used[r]`` counts half steps summed over the
+    layers, ``2 b m + (L - b) m``, so that the sum over any chunking is exact."""
     N = cf.size
     KP = K  # no padding: the loop runs over all active layers, so a layer need not fill vector registers
     L = (N + K - 1) // K
@@ -132,6 +134,10 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
     lane_acc = np.zeros(NP)
     for j in range(N):
         lane_acc[lane[j]] = acc[j]
+    half = half_levels(counts)
+    need, lo_need = np.zeros(L), np.zeros(L + 1)
+    two_layer = 2 * layer_of  # a slower layer's noise: fine step 2 (q - (l - b)) + 1 = (2 q + 1 + 2 b) - 2 l
+    edge = np.empty((counts[-1] + 1, 2 * KP))  # layer b - 1's state (Re, Im per lane) at the fine steps' ends
     half_taps = n_taps // 2
     Fr = np.empty(weights.shape[1])
     Fi = np.empty(weights.shape[1])
@@ -148,16 +154,26 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
         centre = abs(abuf[r + half_taps - 1])
         _rate(S, KP, NP, centre * centre, kappa * kappa)
         top = 0.0
-        for c in range(NP):
-            top = max(top, S[9 * LANES + c])
-        level = step_level(top, fs, c_h, counts)
+        for layer in range(L):  # each layer's rate; the sample's is the largest
+            need[layer] = 0.0
+            for c in range(layer * KP, (layer + 1) * KP):
+                need[layer] = max(need[layer], S[9 * LANES + c])
+            top = max(top, need[layer])
+        if multirate:  # the plan's cost in the per-layer kernel's padded lanes: the same plan, the same bits
+            level, b = _plan(need, layer_lanes(K), fs, c_h, counts, half, lo_need)
+        else:
+            level, b = step_level(top, fs, c_h, counts), L
         m = counts[level]
         h = 1.0 / (m * fs)
         interpolate(2 * m, abuf[r : r + n_taps], weights[level], Fr, Fi)
-        _factors(S, EL[level, 0], EL[level, 1], 0, NP, 0.5 * h)
+        _factors(S, EL[level, 0], EL[level, 1], 0, b * KP, 0.5 * h)
+        if b < L:
+            _factors(S, EL[half[level], 0], EL[half[level], 1], b * KP, NP, h)
+            for c in range(KP):  # layer b - 1's state at the sample's start
+                edge[0, c], edge[0, KP + c] = S[(b - 1) * KP + c], S[LANES + (b - 1) * KP + c]
         Xin, Xout = Xa, Xb
         base = sample_key(seed, g0 + r)  # noise.step_key(seed, sample, s) = mix(base ^ s)
-        for p in range(m + L - 1):
+        for p in range(m + b - 1):
             if p < m:  # the first layer's drive: the input at the four stages of step p
                 far, fai, fbr, fbi = Fr[2 * p], Fi[2 * p], Fr[2 * p + 1], Fi[2 * p + 1]
                 if p < m - 1:
@@ -168,19 +184,38 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
                     Xin[c], Xin[LANES + c], Xin[2 * LANES + c], Xin[3 * LANES + c] = far, fai, fbr, fbi
                     Xin[4 * LANES + c], Xin[5 * LANES + c], Xin[6 * LANES + c], Xin[7 * LANES + c] = fbr, fbi, fcr, fci
             first = max(0, p - m + 1)
-            last = min(L - 1, p)
+            last = min(b - 1, p)
             _wave_step(S, G, Xin, Xout, first * KP, (last - first + 1) * KP, KP, h)
             if noisy:
                 _kick(S, first * KP, (last + 1) * KP, osc, lsig[level], base, p, layer_of)
+            if b < L and last == b - 1:  # layer b - 1 ended its step p - (b - 1), noise included
+                s = p - (b - 1) + 1
+                for c in range(KP):
+                    edge[s, c], edge[s, KP + c] = S[(b - 1) * KP + c], S[LANES + (b - 1) * KP + c]
+            Xin, Xout = Xout, Xin
+        M = m // 2
+        for q in range(M + L - b - 1 if b < L else 0):  # the slower layers: steps of 2h
+            if q < M:  # layer b's drive: layer b - 1's states at t, t + h, t + h, t + 2h of its step q
+                o = b * KP
+                for c in range(KP):
+                    Xin[o + c], Xin[LANES + o + c] = edge[2 * q, c], edge[2 * q, KP + c]
+                    Xin[2 * LANES + o + c], Xin[3 * LANES + o + c] = edge[2 * q + 1, c], edge[2 * q + 1, KP + c]
+                    Xin[4 * LANES + o + c], Xin[5 * LANES + o + c] = edge[2 * q + 1, c], edge[2 * q + 1, KP + c]
+                    Xin[6 * LANES + o + c], Xin[7 * LANES + o + c] = edge[2 * q + 2, c], edge[2 * q + 2, KP + c]
+            first = b + max(0, q - M + 1)
+            last = min(L - 1, b + q)
+            _wave_step(S, G, Xin, Xout, first * KP, (last - first + 1) * KP, KP, 2.0 * h)
+            if noisy:
+                _kick(S, first * KP, (last + 1) * KP, osc, lsig[half[level]], base, 2 * q + 1 + 2 * b, two_layer)
             Xin, Xout = Xout, Xin
         if not _finite_lanes(S, NP):
             bad = r
             break
-        used[r] = 2 * L * m
+        used[r] = 2 * b * m + (L - b) * m
     for j in range(N):
         u[j] = complex(S[lane[j]], S[LANES + lane[j]])
         acc[j] = lane_acc[lane[j]]
     return bad
 
 
-__all__ = ["WAVEFRONT_LANES", "integrate_wavefront", "wavefront_fits"]
+__all__ = ["integrate_wavefront", "wavefront_fits"]

@@ -8,15 +8,14 @@ ripple ~1e-6) whose passband starts at ``low_hz``; its delay of D samples is com
 Between samples the input is interpolated band-limited (Kaiser-windowed sinc, 2Q = 128 taps; error <= 1.3e-7 up
 to 0.465 fs) at the half steps of the integrator; this adds a delay of Q samples, also compensated.
 
-Integration. Lawson RK4 in the lab frame (``solvers.wavefront`` for interleaved chains of narrow layers,
-``solvers.layered`` for wider ones, else ``solvers.chain.integrate_sampled``): ``w_j (mu_j + i - s_j)`` is exact,
-``s_j = 1.5 |u_j|^2`` at each sample's start (``chain.SHIFT``: the cubic's stiffness at most half once |u_j|^2 is
-steady), so the step is set by the
+Integration. Lawson RK4 in the lab frame (``solvers.wavefront`` for interleaved chains, else
+``solvers.chain.integrate_sampled``): ``w_j (mu_j + i - s_j)`` is exact, ``s_j = 1.5 |u_j|^2`` at each sample's
+start (``chain.SHIFT``: the cubic's stiffness at most half once |u_j|^2 is steady), so the step is set by the
 model and the input, not by the sample rate: each sample takes ``m = 1, 2, 3, ...`` steps, the fewest with
 ``h Lambda <= c_h`` for the rate at its start, Lambda the largest detuning of an input frequency in (0, pi fs) from
 a CF plus the nonlinear rate ``w_j (|mu_j| + max(s_j, 3 X_j - s_j))``, X_j the larger of ``|u_j|^2`` and
-``|F_j|^(2/3)``; at most the bound for the declared peak level (``|u_j|^3 <= |F_j|`` along the chain). Layered
-chains may give their apical layers half the steps of the basal ones (docs/numerics.md Sec. 4.7).
+``|F_j|^(2/3)``; at most the bound for the declared peak level (``|u_j|^3 <= |F_j|`` along the chain). Layers of
+at least 64 chains may give their apical layers half the steps of the basal ones (docs/numerics.md Sec. 4.7).
 ``Stream.process`` carries every state (filter histories, interpolator, integrator, decimation), so any chunking
 equals the one-shot run to round-off, and memory does not grow with the length of the sound.
 
@@ -39,7 +38,7 @@ from numpy.typing import ArrayLike
 from ..errors import InputError, NotConvergedError
 from ..model import Cochlea
 from ..solvers.chain import integrate_sampled
-from ..solvers.layered import LANES, MULTIRATE_LANES, integrate_layered, layer_width, padded_lanes
+from ..solvers.layered import MULTIRATE_LANES, layer_width
 from ..solvers.noise import noise_scales
 from ..solvers.wavefront import integrate_wavefront, wavefront_fits
 from ..units import AMPLITUDE_UNITS, HZ, RAD_S, db_spl_to_amplitude
@@ -133,15 +132,14 @@ class Stream:
         E = np.exp(np.outer(0.5 / (fs * steps), w * (self.cochlea.mu + 1j)))
         analytic = AnalyticFilter(fs, low) if self.input == "analytic" else None
         layers = layer_width(self.cochlea.feeds)
-        lanes = padded_lanes(self.cochlea.n, layers) if layers else 0
-        if lanes > LANES:  # beyond the vectorised kernel's rows
-            layers = lanes = 0
+        if layers and not wavefront_fits(self.cochlea.n, layers):  # beyond the vectorised kernel's rows
+            layers = 0
         sigma = (noise_scales(w, self.cochlea.mu, D, 1.0 / (fs * steps)) if np.any(D > 0)
                  else np.empty((0, 0)))
         D = 0 if analytic is None else analytic.delay
         self._state.update(
             fs=fs, m=m, step_counts=steps, layers=layers, analytic=analytic, D=D, W=W, E=E, detune=detune,
-            multirate=lanes >= MULTIRATE_LANES, wavefront=bool(layers) and wavefront_fits(self.cochlea.n, layers),
+            multirate=layers >= MULTIRATE_LANES,
             step_unit=1, sigma=sigma, c_h=sound_step_constant(self.rtol), steps=0,
             samples=0,
             peak=peak, grid=grid,
@@ -241,14 +239,11 @@ class Stream:
             args = (abuf, 2 * Q, st["step_counts"], st["W"], st["E"], st["fs"], st["c_h"], st["detune"], out, used,
                     lengths, max(0, -st["emitted"]), power, st["acc"], tally, st["sigma"], np.uint64(self.seed),
                     st["samples"])
-            if st["layers"]:  # interleaved chains (the paper's is one): vectorised over each layer
+            if st["layers"]:  # interleaved chains (the paper's is one): vectorised, swept as a wavefront
                 # steps summed over the layers in half steps (integers: the same sum in any chunking)
                 st["step_unit"] = 2 * -(-c.n // st["layers"])
-                if st["wavefront"]:  # narrow layers: all of a sample's layers in one loop per pass, same bits
-                    bad = integrate_wavefront(st["u"], st["layers"], c.cf_rad_s, c.mu, c.coupling, *args)
-                else:
-                    bad = integrate_layered(st["u"], st["layers"], c.cf_rad_s, c.mu, c.coupling, *args,
-                                            st["multirate"])
+                bad = integrate_wavefront(st["u"], st["layers"], c.cf_rad_s, c.mu, c.coupling, *args,
+                                          st["multirate"])
             else:
                 bad = integrate_sampled(st["u"], c.cf_rad_s, c.mu, c.coupling, c.feeds, *args)
             st["steps"] += int(used.sum())
