@@ -96,12 +96,11 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
     input) for K interleaved chains, the layers of each sample swept as a wavefront (module docstring); at one
     rate it gives ``chain.integrate_sampled``'s steps and numbers to round-off (tested). With ``multirate`` the
     sample's plan (``layered._plan``, its cost counted in lanes padded to 4) may give the layers from b on half the
-    steps: the first b layers are swept
-    over the m steps, layer b - 1's state recorded at each step's end, then the others over m / 2 steps of 2h,
-    the first of them driven at its stages t, t + h, t + h, t + 2h by those states (the per-layer kernel's
-    drive: the chain is feed-forward, so their input is a known function of time, sampled to 4th order; a slower
-    layer's step k takes the noise of the fine step 2k + 1). ``used[r]`` counts half steps summed over the
-    layers, ``2 b m + (L - b) m``, so that the sum over any chunking is exact."""
+    steps: the first b layers are swept over the m steps, layer b - 1's state recorded at each step's end, then
+    the others over m / 2 steps of 2h, the first of them driven at its stages t, t + h, t + h, t + 2h by those
+    states (the chain is feed-forward, so their input is a known function of time, sampled to 4th order); a slower
+    layer's step k takes the noise of the fine step 2k + 1. ``used[r]`` counts half steps summed over the layers,
+    ``2 b m + (L - b) m``, so that the sum over any chunking is exact."""
     N = cf.size
     KP = K  # no padding: the loop runs over all active layers, so a layer need not fill vector registers
     L = (N + K - 1) // K
@@ -159,7 +158,7 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
             for c in range(layer * KP, (layer + 1) * KP):
                 need[layer] = max(need[layer], S[9 * LANES + c])
             top = max(top, need[layer])
-        if multirate:  # the plan's cost in the per-layer kernel's padded lanes: the same plan, the same bits
+        if multirate:  # the plan's cost in lanes padded to 4, as the cost model was measured
             level, b = _plan(need, layer_lanes(K), fs, c_h, counts, half, lo_need)
         else:
             level, b = step_level(top, fs, c_h, counts), L
