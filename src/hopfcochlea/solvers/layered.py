@@ -30,7 +30,7 @@ from .chain import (
 # __pycache__/*.nbi files here too; an install replaces every file and so every cache)
 from .noise import mix, normal_pair
 
-#: Lanes a row holds (a layered cochlea of more padded lanes goes to the generic kernel). A constant, so that the
+#: Lanes a row holds (a layered cochlea of more lanes goes to the generic kernel). A constant, so that the
 #: compiler knows the distance between rows; 8 more than a power of two, so that rows do not share cache sets.
 LANES = 16392
 #: Doubles in a vector register (AVX2, which LLVM prefers also where AVX-512 exists): the plan's cost model counts
@@ -168,15 +168,12 @@ def _kick(S, lo, hi, osc, sig, base, p, layer_of):
 
 
 @njit(cache=True, nogil=True)
-def _lane_noise(lane, NP, sigma):
-    """Each lane's oscillator (uint64; 0 in idle lanes) and each level's noise scale ``sigma`` (levels x N) per lane
-    (0 in idle lanes), for ``_kick``."""
-    osc = np.zeros(NP, dtype=np.uint64)
+def _lane_noise(NP, sigma):
+    """Each of ``NP`` lanes' oscillator (uint64; lane j is oscillator j) and each level's noise scale ``sigma``
+    (levels x N) per lane (0 in the idle lanes after the N oscillators), for ``_kick``."""
+    osc = np.arange(NP).astype(np.uint64)
     sig = np.zeros((sigma.shape[0], NP))
-    for j in range(lane.size):
-        osc[lane[j]] = j
-        for lev in range(sigma.shape[0]):
-            sig[lev, lane[j]] = sigma[lev, j]
+    sig[:, : sigma.shape[1]] = sigma
     return osc, sig
 
 

@@ -102,41 +102,33 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
     layer's step k takes the noise of the fine step 2k + 1. ``used[r]`` counts half steps summed over the layers,
     ``2 b m + (L - b) m``, so that the sum over any chunking is exact."""
     N = cf.size
-    KP = K  # no padding: the loop runs over all active layers, so a layer need not fill vector registers
     L = (N + K - 1) // K
-    NP = L * KP
-    if NP + KP > LANES:  # the rows would overlap (numba does not check bounds)
-        raise ValueError("integrate_wavefront: more padded lanes than LANES; use chain.integrate_sampled")
-    lane = np.empty(N, dtype=np.int64)
-    for j in range(N):
-        lane[j] = (j // K) * KP + j % K
+    NP = L * K  # lane j is oscillator j (no padding: a pass's loop runs over all its layers); the rest idle
+    if NP + K > LANES:  # the rows would overlap (numba does not check bounds)
+        raise ValueError("integrate_wavefront: more lanes than LANES; use chain.integrate_sampled")
     noisy = sigma.size > 0
-    osc, lsig = _lane_noise(lane, NP, sigma)
-    layer_of = np.arange(NP) // KP
+    osc, lsig = _lane_noise(NP, sigma)
+    layer_of = np.arange(NP) // K
     S = np.empty(ROWS * LANES)
     for row in range(ROWS):  # idle lanes: state 0, w = 0, E = E2 = 1, mu = detune = shift = 0 (rate 0)
         S[row * LANES : row * LANES + NP] = 1.0 if row in (3, 5) else 0.0
     G = np.full(NP, kappa)  # the drive's factor: 1 for the first layer (the input), kappa after
-    G[:KP] = 1.0
+    G[:K] = 1.0
     for j in range(N):
-        x = lane[j]
-        S[x], S[LANES + x], S[2 * LANES + x] = u[j].real, u[j].imag, cf[j]
-        S[7 * LANES + x], S[8 * LANES + x] = mu[j], detune[j]
+        S[j], S[LANES + j], S[2 * LANES + j] = u[j].real, u[j].imag, cf[j]
+        S[7 * LANES + j], S[8 * LANES + j] = mu[j], detune[j]
     EL = np.zeros((E_levels.shape[0], 2, NP))
     EL[:, 0, :] = 1.0
-    for j in range(N):
-        EL[:, 0, lane[j]] = E_levels[:, j].real
-        EL[:, 1, lane[j]] = E_levels[:, j].imag
-    # two sets of 8 rows of stage states, swapped every pass: lane j's drive at index j (the input at 0 .. KP)
+    EL[:, 0, :N] = E_levels.real
+    EL[:, 1, :N] = E_levels.imag
+    # two sets of 8 rows of stage states, swapped every pass: lane j's drive at index j (the input at 0 .. K)
     Xa = np.zeros(8 * LANES)
     Xb = np.zeros(8 * LANES)
-    lane_acc = np.zeros(NP)
-    for j in range(N):
-        lane_acc[lane[j]] = acc[j]
+    slot = np.arange(N)  # acc in oscillator order, which is lane order
     half = half_levels(counts)
     need, lo_need = np.zeros(L), np.zeros(L + 1)
     two_layer = 2 * layer_of  # a slower layer's noise: fine step 2 (q - (l - b)) + 1 = (2 q + 1 + 2 b) - 2 l
-    edge = np.empty((counts[-1] + 1, 2 * KP))  # layer b - 1's state (Re, Im per lane) at the fine steps' ends
+    edge = np.empty((counts[-1] + 1, 2 * K))  # layer b - 1's state (Re, Im per lane) at the fine steps' ends
     half_taps = n_taps // 2
     Fr = np.empty(weights.shape[1])
     Fi = np.empty(weights.shape[1])
@@ -144,18 +136,18 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
     for r in range(abuf.size - n_taps + 1):
         if lengths.size == 0:
             for j in range(N):
-                out[r, j] = complex(S[lane[j]], S[LANES + lane[j]])
+                out[r, j] = complex(S[j], S[LANES + j])
         elif r >= skip:
-            for i in range(NP):
+            for i in range(N):
                 y = np.uint64(i)
-                lane_acc[i] += S[y] * S[y] + S[y + R1] * S[y + R1]
-            end_of_sample(lane_acc, lane, tally, power, lengths)
+                acc[i] += S[y] * S[y] + S[y + R1] * S[y + R1]
+            end_of_sample(acc, slot, tally, power, lengths)
         centre = abs(abuf[r + half_taps - 1])
-        _rate(S, KP, NP, centre * centre, kappa * kappa)
+        _rate(S, K, NP, centre * centre, kappa * kappa)
         top = 0.0
         for layer in range(L):  # each layer's rate; the sample's is the largest
             need[layer] = 0.0
-            for c in range(layer * KP, (layer + 1) * KP):
+            for c in range(layer * K, (layer + 1) * K):
                 need[layer] = max(need[layer], S[9 * LANES + c])
             top = max(top, need[layer])
         if multirate:  # the plan's cost in lanes padded to 4, as the cost model was measured
@@ -165,11 +157,11 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
         m = counts[level]
         h = 1.0 / (m * fs)
         interpolate(2 * m, abuf[r : r + n_taps], weights[level], Fr, Fi)
-        _factors(S, EL[level, 0], EL[level, 1], 0, b * KP, 0.5 * h)
+        _factors(S, EL[level, 0], EL[level, 1], 0, b * K, 0.5 * h)
         if b < L:
-            _factors(S, EL[half[level], 0], EL[half[level], 1], b * KP, NP, h)
-            for c in range(KP):  # layer b - 1's state at the sample's start
-                edge[0, c], edge[0, KP + c] = S[(b - 1) * KP + c], S[LANES + (b - 1) * KP + c]
+            _factors(S, EL[half[level], 0], EL[half[level], 1], b * K, NP, h)
+            for c in range(K):  # layer b - 1's state at the sample's start
+                edge[0, c], edge[0, K + c] = S[(b - 1) * K + c], S[LANES + (b - 1) * K + c]
         Xin, Xout = Xa, Xb
         base = sample_key(seed, g0 + r)  # noise.step_key(seed, sample, s) = mix(base ^ s)
         for p in range(m + b - 1):
@@ -179,42 +171,43 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
                     fcr, fci = Fr[2 * p + 2], Fi[2 * p + 2]
                 else:
                     fcr, fci = abuf[r + half_taps].real, abuf[r + half_taps].imag
-                for c in range(KP):
+                for c in range(K):
                     Xin[c], Xin[LANES + c], Xin[2 * LANES + c], Xin[3 * LANES + c] = far, fai, fbr, fbi
                     Xin[4 * LANES + c], Xin[5 * LANES + c], Xin[6 * LANES + c], Xin[7 * LANES + c] = fbr, fbi, fcr, fci
             first = max(0, p - m + 1)
             last = min(b - 1, p)
-            _wave_step(S, G, Xin, Xout, first * KP, (last - first + 1) * KP, KP, h)
+            _wave_step(S, G, Xin, Xout, first * K, (last - first + 1) * K, K, h)
             if noisy:
-                _kick(S, first * KP, (last + 1) * KP, osc, lsig[level], base, p, layer_of)
+                _kick(S, first * K, (last + 1) * K, osc, lsig[level], base, p, layer_of)
             if b < L and last == b - 1:  # layer b - 1 ended its step p - (b - 1), noise included
                 s = p - (b - 1) + 1
-                for c in range(KP):
-                    edge[s, c], edge[s, KP + c] = S[(b - 1) * KP + c], S[LANES + (b - 1) * KP + c]
+                for c in range(K):
+                    edge[s, c], edge[s, K + c] = S[(b - 1) * K + c], S[LANES + (b - 1) * K + c]
             Xin, Xout = Xout, Xin
         M = m // 2
         for q in range(M + L - b - 1 if b < L else 0):  # the slower layers: steps of 2h
             if q < M:  # layer b's drive: layer b - 1's states at t, t + h, t + h, t + 2h of its step q
-                o = b * KP
-                for c in range(KP):
-                    Xin[o + c], Xin[LANES + o + c] = edge[2 * q, c], edge[2 * q, KP + c]
-                    Xin[2 * LANES + o + c], Xin[3 * LANES + o + c] = edge[2 * q + 1, c], edge[2 * q + 1, KP + c]
-                    Xin[4 * LANES + o + c], Xin[5 * LANES + o + c] = edge[2 * q + 1, c], edge[2 * q + 1, KP + c]
-                    Xin[6 * LANES + o + c], Xin[7 * LANES + o + c] = edge[2 * q + 2, c], edge[2 * q + 2, KP + c]
+                o = b * K
+                for c in range(K):
+                    Xin[o + c], Xin[LANES + o + c] = edge[2 * q, c], edge[2 * q, K + c]
+                    Xin[2 * LANES + o + c], Xin[3 * LANES + o + c] = edge[2 * q + 1, c], edge[2 * q + 1, K + c]
+                    Xin[4 * LANES + o + c], Xin[5 * LANES + o + c] = edge[2 * q + 1, c], edge[2 * q + 1, K + c]
+                    Xin[6 * LANES + o + c], Xin[7 * LANES + o + c] = edge[2 * q + 2, c], edge[2 * q + 2, K + c]
             first = b + max(0, q - M + 1)
             last = min(L - 1, b + q)
-            _wave_step(S, G, Xin, Xout, first * KP, (last - first + 1) * KP, KP, 2.0 * h)
+            _wave_step(S, G, Xin, Xout, first * K, (last - first + 1) * K, K, 2.0 * h)
             if noisy:
-                _kick(S, first * KP, (last + 1) * KP, osc, lsig[half[level]], base, 2 * q + 1 + 2 * b, two_layer)
+                _kick(S, first * K, (last + 1) * K, osc, lsig[half[level]], base, 2 * q + 1 + 2 * b, two_layer)
             Xin, Xout = Xout, Xin
         if not _finite_lanes(S, NP):
             bad = r
             break
         used[r] = 2 * b * m + (L - b) * m
     for j in range(N):
-        u[j] = complex(S[lane[j]], S[LANES + lane[j]])
-        acc[j] = lane_acc[lane[j]]
+        u[j] = complex(S[j], S[LANES + j])
     return bad
+
+
 
 
 __all__ = ["integrate_wavefront", "wavefront_fits"]

@@ -92,7 +92,7 @@ class Stream:
             raise InputError(f"peak_db: must be finite, got {self.peak_db!r}")
         if not (np.isfinite(self.rtol) and 1e-10 <= self.rtol <= 1e-2):
             raise InputError(f"rtol: must lie in [1e-10, 1e-2], got {self.rtol!r}")
-        D = noise_intensity(self.noise, self.cochlea.n)
+        intensity = noise_intensity(self.noise, self.cochlea.n)
         if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or not 0 <= self.seed < 2**63:
             raise InputError(f"seed: need an integer in 0..2**63 - 1, got {self.seed!r}")
         low = default_low_hz(fs) if self.low_hz is None else float(self.low_hz)
@@ -134,15 +134,13 @@ class Stream:
         layers = layer_width(self.cochlea.feeds)
         if layers and not wavefront_fits(self.cochlea.n, layers):  # beyond the vectorised kernel's rows
             layers = 0
-        sigma = (noise_scales(w, self.cochlea.mu, D, 1.0 / (fs * steps)) if np.any(D > 0)
+        sigma = (noise_scales(w, self.cochlea.mu, intensity, 1.0 / (fs * steps)) if np.any(intensity > 0)
                  else np.empty((0, 0)))
         D = 0 if analytic is None else analytic.delay
         self._state.update(
             fs=fs, m=m, step_counts=steps, layers=layers, analytic=analytic, D=D, W=W, E=E, detune=detune,
-            multirate=layers >= MULTIRATE_LANES,
-            step_unit=1, sigma=sigma, c_h=sound_step_constant(self.rtol), steps=0,
-            samples=0,
-            peak=peak, grid=grid,
+            multirate=layers >= MULTIRATE_LANES, step_unit=1, intensity=intensity, sigma=sigma,
+            c_h=sound_step_constant(self.rtol), steps=0, samples=0, peak=peak, grid=grid,
             a_hist=np.zeros(2 * INTERP_HALF - 1, complex), u=np.zeros(self.cochlea.n, complex),
             emitted=-(D + INTERP_HALF), acc=np.zeros(self.cochlea.n), in_block=0, n_blocks=0, done=False)
 
@@ -292,7 +290,7 @@ class Stream:
                         delay_samples=self.delay_samples, low_hz=self.low_hz, peak_db=self.peak_db,
                         frequency_units=f"{HZ}, {RAD_S}")
         if st["sigma"].size:
-            D = noise_intensity(self.noise, c.n)
+            D = st["intensity"]
             ds.attrs.update(noise=D if np.ptp(D) else float(D[0]), seed=int(self.seed),
                             noise_convention="E[eta_j(t) eta_j(s)*] = 2 D_j delta(t - s) in F_j (docs/numerics.md "
                             "Sec. 4.9)")
