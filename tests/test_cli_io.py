@@ -88,7 +88,7 @@ def test_steady_time_method_and_model_options(capsys):
 @pytest.mark.parametrize(
     "argv",
     [
-        ["steady", "--mu", "0.1", "--method", "time"],
+        ["steady", "--mu", "0.1", "--method", "time", "--max-time", "-1"],
         ["steady", "--mu", "nan"],
         ["steady", "--sup-ratio", "1"],
         ["steady", "--sup-ratio", "-3"],
@@ -123,11 +123,11 @@ def test_bad_input_one_line_exit_2(argv, capsys, tmp_path):
 
 def test_mu_positive_message(capsys):
     """mu > 0: harmonic balance reports the entrained states and, where none is found, says so (exit 3); the
-    time domain and the paper's figures refuse (exit 2), naming the sections."""
+    paper's figures refuse (exit 2), naming the sections."""
     code, out, err = run(["steady", "--mu", "0.05"], capsys)
     assert code == 3 and "newton_failed" in err and err.count("\n") == 1 and "newton_failed" in out
-    code, _, err = run(["steady", "--mu", "0.05", "--method", "time"], capsys)
-    assert code == 2 and "mu > 0 at oscillator(s) 1, 2" in err and "method='hb'" in err
+    code, _, err = run(["reproduce", "--mu", "0.05"], capsys)
+    assert code == 2 and "mu > 0 at oscillator(s) 1, 2" in err and err.count("\n") == 1
     code, _, err = run(["steady", "--mu-at", "5=0.02"], capsys)
     assert code == 0, err
 

@@ -4,6 +4,7 @@ spontaneous emissions and entrainment, against the formulas, finite-difference J
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from scipy.signal.windows import general_cosine
 
 import hopfcochlea as hc
 from hopfcochlea.solvers.limit_cycle import unlocked_state
@@ -285,8 +286,78 @@ def test_two_tone_entrained_states_by_harmonic_balance_and_hill():
                             dense_output=True)
             y = sol.sol(60 * T)
             assert abs(y[0] + 1j * y[1] - orbit(60 * T)) > 1e-3 * np.abs(spec).max()
-    with pytest.raises(hc.SelfOscillationError, match="method='hb'"):
-        hc.steady_state(c, hc.TwoTone.from_hz(20.0, 30.0, 1.1, probe_hz=fp), method="time")
+
+
+def test_two_tones_above_the_bifurcation_by_the_time_domain():
+    """method="time" with mu > 0: entrained, the lattice is harmonic balance's; unlocked (where harmonic balance's
+    periodic state is unstable), the emission and the lattice are a DOP853 run's, projected with the same window
+    (a wrong frequency would not be the projection's maximum)."""
+    mu, fp = 0.02, 990.0
+    c = hc.Cochlea(cf_rad_s=[W0], mu=[mu])
+    stim = hc.TwoTone.from_hz([20.0, 40.0], 30.0, 1.1, probe_hz=fp)
+    hb = hc.steady_state(c, stim, strict=False)
+    td = hc.steady_state(c, stim, method="time")
+    assert (td.status.values == OK).all() and td.attrs["solver"].startswith("the time domain above")
+    assert td.locked.values[:, 0].tolist() == [False, True] == hb.locked.values[:, 0].tolist()
+    a = td.spectrum.isel(probe_db=1, oscillator=0)
+    b = hb.spectrum.isel(probe_db=1, oscillator=0).reindex(component=a.component, fill_value=0.0)
+    np.testing.assert_allclose(a.values, b.values, rtol=0, atol=1e-7 * np.abs(b.values).max())
+    assert np.isnan(td.emission_hz.values[1, 0]) and td.emission_amplitude.values[1, 0, 0] == 0.0
+    wp, D = 2 * np.pi * fp, 2 * np.pi * fp * 0.1
+    a_p, a_s = hc.db_spl_to_amplitude(20.0), hc.db_spl_to_amplitude(30.0)
+
+    def f(t, y):
+        u = y[0] + 1j * y[1]
+        du = W0 * ((mu + 1j) * u - abs(u) ** 2 * u + a_p + a_s * np.exp(1j * D * t)) - 1j * wp * u
+        return [du.real, du.imag]
+
+    sol = solve_ivp(f, (0, 3.0), [np.sqrt(mu), 0.0], method="DOP853", rtol=1e-10, atol=1e-13, dense_output=True)
+    ts = 1.0 + np.arange(200000) * (2.0 / 200000)
+    y = sol.sol(ts)
+    wu = general_cosine(ts.size, (0.3125, 0.46875, 0.1875, 0.03125), sym=False) * (y[0] + 1j * y[1])
+    proj = lambda nu: np.dot(wu, np.exp(-1j * nu * ts)) / (0.3125 * ts.size)  # noqa: E731
+    e = float(td.emission_hz.values[0, 0]) * 2 * np.pi - wp
+    amp = float(td.emission_amplitude.values[0, 0, 0])
+    assert abs(proj(e)) == pytest.approx(amp, rel=1e-4)
+    half_bin = np.pi / 2.0
+    assert abs(proj(e - half_bin)) < abs(proj(e)) > abs(proj(e + half_bin))
+    assert abs(proj(e - half_bin)) == pytest.approx(abs(proj(e + half_bin)), rel=1e-3)  # the peak, not a slope
+    for n in (-1, 0, 1):
+        assert abs(proj(n * D) - complex(td.spectrum.isel(probe_db=0, oscillator=0).sel(component=n))) < 1e-4 * amp
+
+
+def test_the_time_domain_above_the_bifurcation_is_the_limit_cycle_under_a_vanishing_suppressor():
+    mu, fp, L = 0.02, 970.0, 20.0
+    c = hc.Cochlea(cf_rad_s=[W0], mu=[mu])
+    td = hc.steady_state(c, hc.TwoTone.from_hz(L, -200.0, 1.3, probe_hz=fp), method="time")
+    one = hc.single_tone_response(c, freq_hz=[fp], level_db=[L])
+    cyc, om, K, _ = unlocked_state(W0, mu, 2 * np.pi * fp, complex(hc.db_spl_to_amplitude(L)))
+    assert float(td.emission_hz[0]) == pytest.approx(fp + om / (2 * np.pi), rel=1e-9)
+    assert float(td.emission_amplitude[0, 0]) == pytest.approx(abs(cyc[K + 1]), rel=1e-6)
+    assert abs(complex(td.probe[0]) - complex(one.tone_component.values.ravel()[0])) < 1e-6 * abs(cyc[K + 1])
+    assert not bool(td.locked[0])
+
+
+def test_the_time_domain_above_the_bifurcation_holds_the_spontaneous_emission_down_the_chain():
+    c = _chain()
+    free = hc.spontaneous(c)
+    td = hc.steady_state(c, hc.TwoTone.from_hz([-60.0, -40.0], -60.0, 1.2, probe_hz=700.0), method="time")
+    assert td.source.values.tolist() == [2] and not td.locked.values.any()
+    np.testing.assert_allclose(td.emission_hz.values[:, 0], 1500.0, rtol=1e-7)
+    ref = free.amplitude.isel(component=0).values
+    for i in range(2):
+        np.testing.assert_allclose(td.emission_amplitude.values[i, 0], ref, rtol=1e-5, atol=0)
+    # a second emitter below the first, which it does not entrain: its own, pulled line is spontaneous's (the limit
+    # cycle in the first's frame), not the first's emission passing through
+    two = hc.Cochlea(cf_rad_s=2 * np.pi * np.array([1000.0, 700.0, 500.0]), mu=[0.02, 0.03, -0.1], coupling=0.2)
+    free = hc.spontaneous(two)
+    td = hc.steady_state(two, hc.TwoTone.from_hz(-60.0, -80.0, 1.3, probe_hz=410.0), method="time")
+    np.testing.assert_allclose(td.emission_hz.values, free.component_hz.values[:2], rtol=1e-9)
+    np.testing.assert_allclose(td.emission_amplitude.values, free.amplitude.values[:2], rtol=1e-6, atol=0)
+    with pytest.raises(hc.InputError, match="verify_step"):
+        hc.steady_state(c, hc.TwoTone.from_hz(20.0, 30.0, 1.1, probe_hz=700.0), method="time", verify_step=True)
+    with pytest.raises(hc.SelfOscillationError, match="three or more tones"):
+        hc.steady_state(c, hc.Tones.from_hz([1000.0, 1100.0, 1200.0], [20.0, 20.0, 20.0]), method="time")
 
 
 def test_the_emission_commands(tmp_path, capsys):
@@ -312,6 +383,18 @@ def test_the_emission_commands(tmp_path, capsys):
     assert (tmp_path / "e" / "entrainment.nc").exists() and (tmp_path / "e" / "entrainment.png").exists()
     code, out, err = run(["emission-suppression", "--mu-at", "5=0.02", "--ratios", "0.5:2:4", "--json"], capsys)
     assert code == 0 and len(json.loads(out)["threshold_db"]) == 4, err
+    # two tones beside an emitter by the time domain: the emission as the API gives it
+    args = ["--n", "2", "--cf1-hz", "1000", "--mu-at", "1=0.02", "--probe-oscillator", "2", "--probe-db", "0",
+            "--sup-db", "-100", "--sup-ratio", "1.3"]
+    code, out, err = run(["steady", *args, "--method", "time", "--json"], capsys)
+    assert code == 0, err
+    rec = json.loads(out)
+    c = hc.Cochlea.geometric(2, 2 * np.pi * 1000.0, 2.0, mu=[0.02, -0.05])
+    api = hc.steady_state(c, hc.TwoTone(0.0, -100.0, 1.3, probe_oscillator=2), method="time")
+    assert rec["source"] == [1] and rec["locked"] == [False]
+    assert rec["emission_hz"] == [float(api.emission_hz[0])] and rec["emission_hz"][0] == pytest.approx(1000, rel=1e-3)
+    code, out, err = run(["steady", *args, "--method", "time"], capsys)
+    assert code == 0 and "emission of oscillator 1: " in out and "Hz, amplitude" in out, err
     for args, says in ((["entrainment"], "no section emits"),
                        (["entrainment", "--mu-at", "5=0.02", "--oscillator", "3"], "does not emit"),
                        (["spontaneous", "--mu-at", "5"], "--mu-at"),

@@ -262,15 +262,15 @@ def test_a_long_time_domain_run_is_announced():
     on small cases here) says so before the work starts (the warning made an error stops the call there)."""
     import warnings
 
-    from hopfcochlea.solvers.time_domain import step_size_constant
-    from hopfcochlea.steady import time_domain_work
+    from hopfcochlea.solvers.time_domain import step_size_constant, two_tone_work
 
     c = Cochlea.paper()
     for st, budget in ((hc.TwoTone(30, np.linspace(40, 90, 16), [8, 0.25]), 30.0),
                        (hc.TwoTone(30, [40, 60], [1.1], probe_rad_s=1e6), 0.1)):
         wp = st.probe_frequency(c)
         r, f, g = st.grid()
-        est = time_domain_work(c, np.full(r.shape, wp), (r - 1) * wp, f, g, 1e-6, step_size_constant(1e-6), budget)
+        est = two_tone_work(c.cf_rad_s, c.mu, np.full(r.shape, wp), (r - 1) * wp, f, g, 1e-6,
+                            step_size_constant(1e-6), budget)
         done = float(hc.steady_state(c, st, method="time", strict=False, max_time_s=budget).n_steps.sum())
         assert 0.4 < est / done < 2.5
     with warnings.catch_warnings():

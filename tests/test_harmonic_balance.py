@@ -176,14 +176,19 @@ def test_truncation_limit_is_flagged():
     assert set(np.unique(ds.status.values)) <= {Status.OK, Status.HARMONIC_LIMIT, Status.INPUT_NOT_CONVERGED}
 
 
-def test_mu_positive_takes_harmonic_balance_only():
-    """mu > 0 at one section: the time domain refuses, naming it; harmonic balance gives the entrained state with
-    the Hill matrix's exponents (tested against DOP853 in test_emissions)."""
+def test_mu_positive_two_tones_by_either_method_three_refused():
+    """mu > 0 at one section: harmonic balance gives the entrained state with the Hill matrix's exponents (tested
+    against DOP853 in test_emissions), the whole chain's time domain the same state, entrained (a tone at the
+    emitter's CF entrains it); three tones refuse, naming the section."""
     c = Cochlea.geometric(3, 1e4, 2.0, mu=[-0.05, 0.01, -0.05])
+    ds = steady_state(c, TwoTone(30, 60, 2.0, probe_oscillator=2), method="hb")
+    assert ds.attrs["stability"].startswith("Hill") and bool(ds.locked.all())
+    td = steady_state(c, TwoTone(30, 60, 2.0, probe_oscillator=2), method="time")
+    assert bool(td.locked.all()) and np.isnan(td.emission_hz.values).all()
+    ref = ds.spectrum.reindex(component=td.component, fill_value=0.0)
+    np.testing.assert_allclose(td.spectrum.values, ref.values, rtol=0, atol=1e-7 * float(np.abs(ref).max()))
     with pytest.raises(ValueError, match="oscillator\\(s\\) 2"):
-        steady_state(c, TwoTone(30, 60, 2.0, probe_oscillator=2), method="time")
-    ds = steady_state(c, TwoTone(30, 60, 2.0, probe_oscillator=2), method="hb", strict=False)
-    assert ds.attrs["stability"].startswith("Hill")
+        steady_state(c, Tones(np.array([1e3, 2e3, 3e3]), level_db=[30.0, 30.0, 30.0]), method="time")
 
 
 def test_batched_equals_pointwise():

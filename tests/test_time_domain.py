@@ -120,7 +120,7 @@ def test_beat_period_beyond_the_budget_is_not_integrated(paper):
 def test_self_oscillation_rejected(paper):
     c = Cochlea(cf_rad_s=paper.cf_rad_s, mu=0.02)
     with pytest.raises(ValueError, match="mu > 0 at oscillator"):
-        steady_state(c, TwoTone(30, 60, 8), method="time")
+        steady_state(c, Tones(np.array([5e3, 6e3, 7e3]), level_db=[30.0, 30.0, 30.0]), method="time")
 
 
 def test_chain_integrator_carries_state_across_chunks():

@@ -133,6 +133,42 @@ def two_tone(cochlea: Cochlea, stimulus: TwoTone, wp: float, solved: dict, setti
     return ds
 
 
+def emissions(ds: xr.Dataset, cochlea: Cochlea, stimulus: TwoTone, solved: dict) -> xr.Dataset:
+    """The emissions of a two-tone result with mu_q > 0 somewhere, over ``source`` (the emitting sections):
+    ``locked`` (no emission line off the lattice: the tones entrain it), ``emission_hz`` (its frequency where it
+    is not locked) and ``emission_amplitude`` (source x oscillator; 0 above the source, and where locked). The
+    time domain measures them (docs/numerics.md Sec. 2.8); harmonic balance's periodic states are locked by
+    definition, where the state solved (elsewhere NaN)."""
+    keep = stimulus.array_dims()
+    grid = tuple(ds.sizes[d] for d in keep)
+    N, src = cochlea.n, np.flatnonzero(cochlea.mu > 0)
+    status = np.asarray(solved["status"]).reshape(*grid, N)
+    if "emission_rad_s" in solved:
+        rad = np.asarray(solved["emission_rad_s"]).reshape(*grid, src.size)
+        amp = np.asarray(solved["emission_amplitude"]).reshape(*grid, src.size, N)
+        how = ("the largest line within 30 % of the source's CF off the lattice w_p + n (w_s - w_p) and off the "
+               "lines of emissions from above, above 1e-5 of its largest response (time domain, "
+               "docs/numerics.md Sec. 2.8)")
+    else:
+        solved_ok = status[..., src] == OK
+        rad = np.full((*grid, src.size), np.nan)
+        amp = np.where(solved_ok[..., None], 0.0, np.nan) * np.ones(N)
+        how = "harmonic balance: a periodic state is entrained (locked) wherever it solved"
+    locked = np.isnan(rad) & np.isfinite(amp).all(axis=-1)
+    dims = (*keep, "source")
+    variables = {
+        "locked": _var(dims, locked, "the source has no line of its own: the tones (or an emission from above) "
+                       "entrain it", "1", method=how),
+        "emission_hz": _var(dims, rad / (2 * np.pi), "frequency of the source's emission (NaN: locked or not "
+                            "solved)", HZ),
+        "emission_amplitude": _var((*dims, "oscillator"), amp, "amplitude of the source's emission line at each "
+                                   "oscillator (0 above the source and where locked)", AMPLITUDE_UNITS),
+    }
+    source = xr.Variable("source", cochlea.oscillator[src], {"long_name": "the emitting section (mu > 0)",
+                                                              "units": "1"})
+    return ds.assign(variables).assign_coords(source=source)
+
+
 def _coords(cochlea: Cochlea, stimulus: TwoTone, wp: float, K: int) -> dict:
     axes = stimulus.axes()
     n = np.arange(-K, K + 1)

@@ -46,7 +46,8 @@ TD_HARMONICS = 16
 #: Default simulated-time budget per oscillator of the time domain, s.
 TD_MAX_TIME_S = 30.0
 PATHS = {"hb": "harmonic balance", "time": "the two-tone time domain",
-         "quasi": "the time domain for three or more tones"}
+         "quasi": "the time domain for three or more tones",
+         "unlocked": "the time domain above the bifurcation (two tones and the emissions)"}
 _STABILITY_TEXT = {"bound": "contraction bound -w_j(|mu_j| + min|u_j|^2)", "hill": "Hill-matrix Floquet exponents",
                    "none": "not computed"}
 
@@ -72,9 +73,11 @@ class Options:
             out.update(method_long="harmonic balance (Newton, exact Jacobian; solves to ~1e-14 whatever rtol)",
                        min_harmonics=self.k_min, max_harmonics=self.k_max)
         else:
-            out.update(method_long="time domain (Lawson RK4, " + ("oscillator by oscillator, DFT over whole periods)"
-                       if self.path == "time" else "whole chain, Blackman-Harris demodulation)"),
-                       max_time_s=self.max_time_s)
+            out.update(method_long="time domain (Lawson RK4, " + {
+                "time": "oscillator by oscillator, DFT over whole periods)",
+                "quasi": "whole chain, Blackman-Harris demodulation)",
+                "unlocked": "whole chain, sin^6-windowed DFT over whole beat periods, emissions off the lattice)"}[
+                    self.path], max_time_s=self.max_time_s)
         return out
 
 
@@ -90,19 +93,24 @@ def require_quiescent(cochlea: Cochlea) -> None:
 
 
 def _above_bifurcation(cochlea: Cochlea, opts: Options) -> Options:
-    """With mu > 0 somewhere: two tones by harmonic balance only, with the Hill matrix's exponents (the
-    contraction bound needs mu <= 0): a state found unstable is ``unstable`` (another, stable one may exist:
-    harmonic balance finds one periodic state from its start, not all), the sections below it
-    ``input_not_converged`` (docs/numerics.md Sec. 2.6); anything else raises :class:`SelfOscillationError`
-    naming the sections."""
+    """With mu > 0 somewhere two tones take harmonic balance with the Hill matrix's exponents (the contraction
+    bound needs mu <= 0), a state found unstable being ``unstable`` (another, stable one may exist: harmonic
+    balance finds one periodic state from its start, not all) and the sections below it
+    ``input_not_converged`` (docs/numerics.md Sec. 2.6); or, with ``method="time"``, the whole chain's
+    quasi-periodic response with its emissions (``solvers.unlocked_two_tone``, Sec. 2.8), whose state is the one
+    the integration settles on (no stability to compute)."""
     if not cochlea.self_oscillating:
         return opts
+    if opts.path == "time":
+        if opts.verify_step:
+            raise InputError("verify_step: does not apply to the time domain above the bifurcation (mu > 0: the "
+                             "whole chain is integrated, not each oscillator to a periodic state); leave it out")
+        return replace(opts, path="unlocked", stability="none")
     if opts.path != "hb":
         bad = ", ".join(str(j) for j in cochlea.oscillator[cochlea.mu > 0])
         raise SelfOscillationError(
-            f"mu > 0 at oscillator(s) {bad}: entrained two-tone states come from method='hb' (with the Hill "
-            "matrix's stability); the time domain's steady-state test needs a periodic state, and the quasi-periodic "
-            "response is hopfcochlea.run's (a sound through the cochlea)")
+            f"mu > 0 at oscillator(s) {bad}: three or more tones need every mu_j <= 0 (two tones: method='hb' for "
+            "the entrained states, method='time' for the quasi-periodic response with its emissions)")
     return replace(opts, stability="hill" if opts.stability == "bound" else opts.stability)
 
 
@@ -188,6 +196,12 @@ def steady_state(
         (harmonic balance: oscillators; time domain: (point, oscillator) solves; three or more tones: simulated
         seconds).
 
+    With mu_j > 0 somewhere (docs/numerics.md Secs. 2.6-2.8), harmonic balance gives the entrained (periodic)
+    states with the Hill matrix's stability, and ``method="time"`` the response the whole chain settles on,
+    quasi-periodic where the tones do not entrain an emission: the lattice as ``spectrum`` and, over ``source``
+    (the sections with mu > 0), ``locked``, ``emission_hz`` and ``emission_amplitude``. Three or more tones
+    raise :class:`SelfOscillationError` there.
+
     An option that does not apply to the path taken raises :class:`InputError` naming it.
     Returns, for two tones, a Dataset with ``probe_amplitude`` and ``suppressor_amplitude`` (A_j, B_j), their
     complex values ``probe``/``suppressor``, the ``spectrum`` over ``component``, ``probe_alone`` and
@@ -198,7 +212,8 @@ def steady_state(
                     verify_step)
     opts = _above_bifurcation(cochlea, opts)
     with _progress(progress, {"hb": "harmonic balance (oscillators)", "time": "time-domain steady states",
-                              "quasi": "time domain (simulated s)"}[opts.path]) as report:
+                              "quasi": "time domain (simulated s)", "unlocked": "time domain (points)"}[opts.path]
+                   ) as report:
         if opts.path == "quasi":
             return _finish(_tones_quasi(cochlea, stimulus, opts, report), strict)
         if isinstance(stimulus, Tones):
@@ -207,6 +222,8 @@ def steady_state(
         ratio, f, g = stimulus.grid()
         solved = solve_two_tone(cochlea, np.full(ratio.shape, wp), (ratio - 1.0) * wp, f, g, opts, report)
     ds = dataset.two_tone(cochlea, stimulus, wp, solved, opts.attrs())
+    if cochlea.self_oscillating:
+        ds = dataset.emissions(ds, cochlea, stimulus, solved)
     return _finish(ds, strict)
 
 
@@ -299,11 +316,17 @@ def solve_two_tone(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarra
                 scale = np.maximum(np.abs(coef).max(axis=-1), 1e-300)
                 out["doubling_change"] = np.abs(big - coef).max(axis=-1) / scale
             out["status"] = np.where((status == OK) & ~(out["doubling_change"] <= 1e-10), VERIFY_FAILED, status)
+    elif opts.path == "unlocked":
+        from .solvers import unlocked_two_tone as ut
+
+        out = ut.solve_points(cochlea.cf_rad_s, cochlea.mu, kappa, cochlea.feeds, wp, D, f, g, TD_HARMONICS,
+                              opts.rtol, opts.max_time_s, progress)
     else:
         from .solvers import time_domain as td  # numba: imported (and compiled) only when the time domain runs
 
-        steps = time_domain_work(cochlea, wp, D, f, g, opts.rtol, td.step_size_constant(opts.rtol), opts.max_time_s)
-        if steps > WORK_WARN_STEPS and progress is None:
+        steps = td.two_tone_work(cochlea.cf_rad_s, cochlea.mu, wp, D, f, g, opts.rtol, td.step_size_constant(opts.rtol),
+                                 opts.max_time_s)
+        if steps > td.WORK_WARN_STEPS and progress is None:
             warnings.warn(f"time domain: about {steps:.2g} integration steps ahead (a minute or more; estimated "
                           "from each oscillator's transient and fastest rate); pass progress=True for a bar, a "
                           "smaller max_time_s, or method='hb' (exact, no time steps)", UserWarning, stacklevel=4)
@@ -322,27 +345,6 @@ def solve_two_tone(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarra
             out["step_change"] = step_change
     dataset.mark_unstable(out)
     return out
-
-
-#: Time-domain work (integration steps) above which ``steady_state`` says so before it starts.
-WORK_WARN_STEPS = 1e9
-
-
-def time_domain_work(cochlea: Cochlea, wp: np.ndarray, D: np.ndarray, f: np.ndarray, g: np.ndarray, rtol: float,
-                     c_h: float, max_time_s: float) -> float:
-    """An estimate of the two-tone time domain's integration steps, summed over points and oscillators: each
-    oscillator integrates for about ``2T + ln(1 / rtol) / (w_j |mu_j|)`` (its transient's decay; the budget
-    where mu_j = 0), at least three beat periods ``T = 2 pi / |D|``, within ``max_time_s``, at ``Lambda / c_h``
-    steps per second, ``Lambda`` the fastest rate the step plan resolves: the detuning of either tone from CF
-    plus ``w_j (|mu_j| + 3 X)``, ``X = (|f| + |g|)^(2/3)`` bounding |u|^2 (solvers.time_domain.step_count)."""
-    w, mu = cochlea.cf_rad_s[None, :], np.abs(cochlea.mu)[None, :]
-    T = 2 * np.pi / np.abs(D)[:, None]
-    with np.errstate(divide="ignore"):
-        settle = np.where(mu > 0, 2 * T + np.log(1.0 / rtol) / (w * mu), max_time_s)
-    t = np.minimum(np.maximum(settle, 3 * T), max_time_s)
-    X = (np.abs(f) + np.abs(g))[:, None] ** (2.0 / 3.0)
-    rate = np.maximum(np.abs(wp[:, None] - w), np.abs(wp[:, None] + D[:, None] - w)) + w * (mu + 3 * X)
-    return float(np.sum(t * rate / c_h))
 
 
 def _grid_label(ds: xr.Dataset, dims: tuple, mask: np.ndarray) -> str:
@@ -364,6 +366,9 @@ def _finish(ds: xr.Dataset, strict: bool) -> xr.Dataset:
                 problem += (f"; the beat period 2 pi/|w_s - w_p| = {np.max(beat):.4g} s exceeds the simulated-time "
                             f"budget max_time_s = {ds.attrs['max_time_s']:g} s: use method='hb' (no such limit) or a "
                             "larger max_time_s")
+        if budget.any() and ds.attrs.get("solver") == PATHS["unlocked"]:
+            problem += ("; a quasi-periodic state needs windows that resolve each emission beside the lattice "
+                        "(docs/numerics.md Sec. 2.8): a larger max_time_s")
         ds.attrs["problems"] = problem
         if strict:
             raise NotConvergedError(problem + "; see the dataset's status variable", dataset=ds)

@@ -69,7 +69,8 @@ def spontaneous(model: ModelOptions, as_json: JSON_OPT = False, out: OUT_OPT = N
               "model": model.record(), "units": {"component_hz": "Hz", "amplitude": "input amplitude units "
                                                  "(0 dB SPL = 1e-4)"}, "written": [str(p) for p in written]}
     if noise is not None:
-        peaks = [float(ds.freq_hz[int(ds.psd.isel(oscillator=int(s) - 1).argmax())]) for s in ds.source.values]
+        peaks = [float(ds.freq_hz[int(np.argmax(ds.psd.isel(oscillator=int(s) - 1).values))])
+                 for s in ds.source.values]
         record.update(noise=noise, duration_s=duration_s, seed=seed, spectrum_peak_hz=peaks,
                       resolution_hz=ds.attrs["resolution_hz"])
         record["units"].update(spectrum_peak_hz="Hz", resolution_hz="Hz")

@@ -75,14 +75,39 @@ def steady(
                   "probe_alone": ds.probe_alone.attrs["units"],
                   "suppression_db": f"{DB} (20 log10 A / A_alone, {CONVENTION_LABEL['amplitude']})"},
     }
+    if "source" in ds.coords:  # mu > 0 somewhere: each emitting section's emission (NaN where not solved)
+        solved = ok.all(axis=-1)[..., None]
+        record.update(source=ds.source.values.tolist(), locked=ds.locked.values.tolist(),
+                      emission_hz=np.where(solved, ds.emission_hz.values, np.nan).tolist(),
+                      emission_amplitude=np.where(solved[..., None], ds.emission_amplitude.values, np.nan).tolist())
+        record["units"].update(emission_hz=HZ, emission_amplitude=ds.emission_amplitude.attrs["units"])
     if as_json:
         typer.echo(json_text(record))
     else:
         _steady_table(ds, model.probe_oscillator, sup_ratio, nan)
+        if "source" in ds.coords:
+            _emission_lines(ds, ok)
     if not ok.all():
         # the API's spellings of the remedies, as the command line spells them
         raise CliError(ds.attrs["problems"].replace("method='hb'", "--method hb").replace("max_time_s", "--max-time"),
                        EXIT_NOT_CONVERGED)
+
+
+def _emission_lines(ds, ok) -> None:
+    import numpy as np
+    from rich.console import Console
+
+    console = Console()
+    solved = ok.all(axis=-1)
+    for i, q in enumerate(ds.source.values):
+        hz, locked = ds.emission_hz.values[..., i], ds.locked.values[..., i]
+        amp = ds.emission_amplitude.values[..., i, int(q) - 1]
+        for k in np.ndindex(hz.shape):
+            where = "".join(f" {d}={float(ds[d].values[k[n]]):g}" for n, d in enumerate(ds.emission_hz.dims[:-1]))
+            text = ("not solved" if not solved[k] else
+                    "locked (no line of its own: the tones or an emission from above entrain it)" if locked[k] else
+                    f"{hz[k]:.9g} Hz, amplitude {amp[k]:.7e} at the source")
+            console.print(f"emission of oscillator {int(q)}{where}: {text}")
 
 
 def _steady_table(ds, j: int, sup_ratio: float, nan) -> None:

@@ -353,3 +353,24 @@ __all__ = [
     "td_oscillator",
     "step_size_constant",
 ]
+
+
+#: Time-domain work (integration steps) above which ``steady_state`` says so before it starts.
+WORK_WARN_STEPS = 1e9
+
+
+def two_tone_work(cf: np.ndarray, mu: np.ndarray, wp: np.ndarray, D: np.ndarray, f: np.ndarray, g: np.ndarray,
+                  rtol: float, c_h: float, max_time_s: float) -> float:
+    """An estimate of the two-tone time domain's integration steps, summed over points and oscillators: each
+    oscillator integrates for about ``2T + ln(1 / rtol) / (w_j |mu_j|)`` (its transient's decay; the budget
+    where mu_j = 0), at least three beat periods ``T = 2 pi / |D|``, within ``max_time_s``, at ``Lambda / c_h``
+    steps per second, ``Lambda`` the fastest rate the step plan resolves: the detuning of either tone from CF
+    plus ``w_j (|mu_j| + 3 X)``, ``X = (|f| + |g|)^(2/3)`` bounding |u|^2 (:func:`step_count`)."""
+    w, mu = np.asarray(cf)[None, :], np.abs(mu)[None, :]
+    T = 2 * np.pi / np.abs(D)[:, None]
+    with np.errstate(divide="ignore"):
+        settle = np.where(mu > 0, 2 * T + np.log(1.0 / rtol) / (w * mu), max_time_s)
+    t = np.minimum(np.maximum(settle, 3 * T), max_time_s)
+    X = (np.abs(f) + np.abs(g))[:, None] ** (2.0 / 3.0)
+    rate = np.maximum(np.abs(wp[:, None] - w), np.abs(wp[:, None] + D[:, None] - w)) + w * (mu + 3 * X)
+    return float(np.sum(t * rate / c_h))

@@ -1,0 +1,239 @@
+"""Two tones above the bifurcation by the time domain: the quasi-periodic response and its emissions
+(docs/numerics.md Sec. 2.8).
+
+With mu_q > 0 at some section a state need not be periodic in the probe's frame: where the tones do not entrain
+the emission, the response of the whole chain holds the lattice ``w_p + n D`` (``D = w_s - w_p``) and, besides,
+each emission's line at ``w_e`` with its intermodulation products ``w_e + n D`` (and weaker ones in the
+emission's harmonics). Harmonic balance needs a periodic state; here the whole chain is integrated
+(``chain.integrate_chain``, Lawson RK4 in the probe's frame, emitters started on their free cycle ``sqrt(mu_q)``)
+and each window is analysed:
+
+* samples at ``P`` per beat period ``2 pi / |D|`` over ``M`` whole beat periods, so that every lattice line lies
+  on a bin of the window's DFT; the window ``sin^6(pi t / T)`` is a sum of four cosines, so a line on a bin leaks
+  into three bins either side and nowhere else: ``c_n`` is the DFT at bin ``n M`` (divided by the window's sum
+  and rotated to t = 0), untouched by the other lattice lines; an off-bin line leaks ~1e-9 of itself 24 bins
+  away (its first five derivatives vanish at the ends: side lobes fall 42 dB an octave, where the 4-term
+  Blackman-Harris of ``quasi_periodic`` stays near 1e-6 from 20 to 60 bins);
+* each emitting section's emission is the largest line at that section within ``BAND`` of its CF, off the
+  lattice (more than ``GUARD_BINS`` from every lattice bin) and off the lines of the emissions that reach it
+  from sources above (the three strongest there: their combinations with one another and the lattice to third
+  order, :func:`_distance`), above ``FLOOR`` of the section's largest response; its frequency is
+  refined by maximising the windowed DFT's modulus (``scipy.optimize.minimize_scalar``), its amplitude at every
+  section the windowed DFT at that frequency; none above the floor: entrained (``locked``) by the tones or by an
+  emission from above;
+* each window is twice the last, and at least so long that every emission lies ``SEPARATION_BINS`` bins from
+  every lattice line and from the lines of the emissions from above: the transient decays meanwhile, and so
+  does the leakage into the lattice of the emissions' torus (the dense set of lines ``m (w_e - w_p) + n D``),
+  ~128x with each doubling; two successive windows must agree to ``rtol`` (lattice components above 10 ``LEAK``
+  of the oscillator's largest response, relatively; the emissions' amplitudes relative to that response, their
+  frequencies relatively).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from itertools import product
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+from scipy.signal.windows import general_cosine
+
+from ..status import NON_FINITE, OK, TIME_BUDGET
+from . import time_domain as td
+from .chain import chain_step, integrate_chain
+
+#: Lattice bins +-GUARD_BINS around each lattice line are not searched for an emission (the window's main lobe
+#: is +-4 bins wide).
+GUARD_BINS = 6
+#: The window, sin^6 as a cosine sum (docs/numerics.md Sec. 2.8).
+WINDOW = (0.3125, 0.46875, 0.1875, 0.03125)
+#: The emission lies at least this many bins from every lattice line (leakage 2.2e-9 of it, measured).
+SEPARATION_BINS = 24
+#: The shortest window, beat periods.
+MIN_PERIODS = 32
+#: A section's own emission lies within BAND of its CF (a tone or an emission from above pulls it, by a few %).
+BAND = 0.3
+#: An off-lattice line counts as an emission above FLOOR of the section's largest response (|u| over the window).
+FLOOR = 1e-5
+#: Leakage of the torus lines into a lattice bin the window allows, relative to the oscillator's largest response
+#: (below ten times this a component is held to the floor, not tested relatively).
+LEAK = 1e-9
+
+
+@dataclass(frozen=True)
+class UnlockedResult:
+    """One point: the lattice spectrum (oscillator, component n = -K..K) in the probe's frame, the emission of
+    each source (its lab-frame frequency and its amplitude at every oscillator, NaN / 0 where locked), the
+    status per oscillator and the run's diagnostics."""
+
+    spectrum: np.ndarray
+    emission_rad_s: np.ndarray  # (source,)
+    emission_amplitude: np.ndarray  # (source, oscillator)
+    status: np.ndarray
+    change: float
+    simulated_time_s: float
+    n_steps: int
+    step_s: float
+    window_s: float
+
+
+def downstream(feeds: np.ndarray, q: int) -> np.ndarray:
+    """The sections ``q`` drives, itself included (``feeds[j] < j``: one pass in order)."""
+    mask = np.zeros(len(feeds), bool)
+    mask[q] = True
+    for j in range(q + 1, len(feeds)):
+        mask[j] = feeds[j] >= 0 and mask[feeds[j]]
+    return np.flatnonzero(mask)
+
+
+def _lattice_bins(M: int, P: int, K: int, sign: int) -> np.ndarray:
+    return (sign * M * np.arange(-K, K + 1)) % (M * P)
+
+
+def _distance(freq: np.ndarray, lines: list[float], D: float) -> np.ndarray:
+    """Distance of each frequency from the nearest combination ``sum_k m_k nu_k + n D`` of the emissions ``lines``
+    (rotating-frame frequencies) and the lattice, n any integer, ``|m_k| <= 2``, ``sum |m_k|`` from 1 to 3: the
+    emissions from above, their intermodulation with the tones and with one another."""
+    out = np.full(freq.shape, np.inf)
+    for m in product(range(-2, 3), repeat=len(lines)):
+        if not 1 <= sum(abs(v) for v in m) <= 3:
+            continue
+        r = np.remainder(freq - float(np.dot(m, lines)), abs(D))
+        out = np.minimum(out, np.minimum(r, abs(D) - r))
+    return out
+
+
+def _emission(x: np.ndarray, X: np.ndarray, win: np.ndarray, dt: float, M: int, D: float, floor: float,
+              upstream: list[float], band: tuple[float, float]) -> float | None:
+    """The rotating-frame frequency of the largest line of one section's samples ``x`` (DFT ``X``) within
+    ``band`` (rotating-frame frequencies), off the lattice and off the lines of the emissions ``upstream``
+    (:func:`_distance`), refined to the maximum of the windowed DFT's modulus; None if no line rises above
+    ``floor``."""
+    n = x.size
+    k = np.arange(n)
+    off = np.abs(((k + M // 2) % M) - M // 2) > GUARD_BINS  # distance to the nearest multiple of M, the lattice
+    bin_rad = 2 * np.pi / (n * dt)
+    nu = np.where(k < n // 2, k, k - n) * bin_rad
+    off &= (nu >= band[0]) & (nu <= band[1])
+    if upstream:
+        off &= _distance(nu, upstream, D) > GUARD_BINS * bin_rad
+    mag = np.abs(X) * off
+    best = int(np.argmax(mag))
+    if mag[best] <= floor * win.sum():
+        return None
+    nu0 = (best if best < n // 2 else best - n) * bin_rad
+    t = dt * k
+    wx = win * x
+
+    def minus_mod(nu: float) -> float:
+        return -abs(np.dot(wx, np.exp(-1j * nu * t)))
+
+    res = minimize_scalar(minus_mod, bounds=(nu0 - bin_rad, nu0 + bin_rad), method="bounded",
+                          options={"xatol": 1e-7 * bin_rad})
+    return float(res.x)
+
+
+def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, feeds: np.ndarray, wp: float, D: float, f: complex,
+          g: complex, K: int, rtol: float, max_time_s: float,
+          progress: Callable[[float, float], None] | None = None) -> UnlockedResult:
+    """Integrate the chain until two windows of one length agree to ``rtol`` or ``max_time_s`` is spent."""
+    N = cf.size
+    sources = np.flatnonzero(mu > 0)
+    nu = np.array([0.0, D])
+    amp = np.array([f, g], dtype=complex)
+    # samples per beat period: the lattice to +-(K + 1) D and each emission (near its CF) with its neighbours
+    band = max((K + 1) * abs(D), float(np.max(np.abs(cf[sources] - wp), initial=0.0)) + 4 * abs(D))
+    P = 2 * int(np.ceil(1.25 * band / abs(D)))
+    T_beat = 2 * np.pi / abs(D)
+    dt = T_beat / P
+    h_max = chain_step(cf, mu, nu, amp, wp, td.step_size_constant(rtol))
+    every = max(1, int(np.ceil(dt / h_max)))
+    h = dt / every
+    sign = 1 if D > 0 else -1
+    u = np.zeros(N, dtype=complex)
+    u[sources] = np.sqrt(mu[sources])  # each emitter on its free limit cycle: no slow growth from rest
+    M = MIN_PERIODS
+    t, steps = 0.0, 0
+    prev = None
+    change = np.inf
+    status = np.full(N, TIME_BUDGET, dtype=np.int64)
+    spec = np.full((N, 2 * K + 1), np.nan + 0j)
+    e_rad = np.full(sources.size, np.nan)
+    e_amp = np.full((sources.size, N), np.nan)
+    n_lat = np.arange(-K, K + 1)
+    below = [downstream(feeds, q) for q in sources]
+    while t + M * P * every * h <= max_time_s:
+        rec = np.empty((M * P, N), dtype=complex)
+        t0 = t
+        t = integrate_chain(u, cf, mu, kappa, feeds, wp, amp, nu, t0, h, M * P * every, every, rec)
+        steps += M * P * every
+        if not np.isfinite(t):
+            status[:] = NON_FINITE
+            t = t0
+            break
+        t = t0 + M * P * every * h  # the window's end, without the rounding of n_steps additions of h
+        win = general_cosine(M * P, WINDOW, sym=False)
+        X = np.fft.fft(win[:, None] * rec, axis=0)
+        spec = (X[_lattice_bins(M, P, K, sign)] / win.sum()).T * np.exp(-1j * n_lat * D * t0)
+        big = np.abs(rec).max(axis=0)  # the whole response, emissions too: the scale of every leakage
+        e_rad = np.full(sources.size, np.nan)
+        e_amp = np.zeros((sources.size, N))
+        need = MIN_PERIODS
+        for i, q in enumerate(sources):
+            # an emission that reaches q from above is that source's: q's own is another line, or none
+            above = [k for k in range(i) if q in below[k] and np.isfinite(e_rad[k])]
+            upstream = [e_rad[k] - wp for k in sorted(above, key=lambda k: -e_amp[k, q])[:3]]
+            nu_e = _emission(rec[:, q], X[:, q], win, dt, M, D, FLOOR * big[q], upstream,
+                             ((1 - BAND) * cf[q] - wp, (1 + BAND) * cf[q] - wp))
+            if nu_e is None:
+                continue
+            phase = np.exp(-1j * nu_e * dt * np.arange(M * P))
+            # above the source the emission is exactly absent (the chain feeds forward): not its leakage
+            e_amp[i, below[i]] = np.abs((win * phase) @ rec[:, below[i]]) / win.sum()
+            e_rad[i] = wp + nu_e
+            # the emission to the nearest lattice line, and to the upstream emissions' lines
+            sep = min(float(np.min(np.abs(nu_e - n_lat * D))), float(_distance(np.array([nu_e]), upstream, D)[0]))
+            need = max(need, int(np.ceil(SEPARATION_BINS * abs(D) / max(sep, 1e-300))))
+        if progress is not None:
+            progress(min(t, max_time_s), max_time_s)
+        if prev is not None:
+            p_spec, p_rad, p_amp = prev
+            keep = np.abs(spec) > 10 * LEAK * big[:, None]
+            excess = np.maximum(np.abs(spec - p_spec) - 2 * LEAK * big[:, None], 0.0)
+            change = float(np.max(excess[keep] / np.abs(spec)[keep], initial=0.0))
+            same = np.isnan(e_rad) == np.isnan(p_rad)
+            if same.all():
+                e = ~np.isnan(e_rad)
+                amp_ref = np.broadcast_to(big, e_amp[e].shape)
+                change = max(change, float(np.max(np.abs(e_amp[e] - p_amp[e]) / amp_ref, initial=0.0)),
+                             float(np.max(np.abs(e_rad[e] - p_rad[e]) / e_rad[e], initial=0.0)))
+            else:
+                change = np.inf
+            if change <= rtol and need <= M:
+                status[:] = OK
+                break
+        prev = (spec, e_rad, e_amp)
+        # longer windows: the transient decays meanwhile, and the torus lines' leakage into the lattice (lines
+        # m (w_e - w_p) + n D, a dense set) falls ~128x with each doubling of the window
+        M = max(2 * M, need)
+    return UnlockedResult(spec, e_rad, e_amp, status, change, t, steps, h, M * P * dt)
+
+
+def solve_points(cf: np.ndarray, mu: np.ndarray, kappa: float, feeds: np.ndarray, wp: np.ndarray, D: np.ndarray,
+                 f: np.ndarray, g: np.ndarray, K: int, rtol: float, max_time_s: float,
+                 progress: Callable[[int, int], None] | None = None) -> dict:
+    """:func:`solve` at every point (1-D ``wp, D, f, g``): the arrays of a two-tone result, (point, oscillator
+    [, component]), and the emissions, (point, source[, oscillator])."""
+    B, N, S = wp.size, cf.size, int(np.sum(mu > 0))
+    out = {"spectrum": np.empty((B, N, 2 * K + 1), complex), "status": np.empty((B, N), np.int64),
+           "emission_rad_s": np.empty((B, S)), "emission_amplitude": np.empty((B, S, N)), "K": K,
+           "change": np.empty((B, N)), "simulated_time_s": np.empty((B, N)), "n_steps": np.empty((B, N), np.int64)}
+    for b in range(B):
+        r = solve(cf, mu, kappa, feeds, float(wp[b]), float(D[b]), complex(f[b]), complex(g[b]), K, rtol, max_time_s)
+        out["spectrum"][b], out["status"][b] = r.spectrum, r.status
+        out["emission_rad_s"][b], out["emission_amplitude"][b] = r.emission_rad_s, r.emission_amplitude
+        out["change"][b], out["simulated_time_s"][b], out["n_steps"][b] = r.change, r.simulated_time_s, r.n_steps
+        if progress is not None:
+            progress(b + 1, B)
+    return out
