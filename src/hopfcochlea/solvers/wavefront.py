@@ -37,7 +37,7 @@ from .layered import (
     half_levels,
     layer_lanes,
 )
-from .noise import sample_key
+from .noise import mix, normal_pair, sample_key
 
 
 def wavefront_fits(n: int, k: int) -> bool:
@@ -89,6 +89,26 @@ def _wave_step(S, G, Xin, Xout, lo, n, KP, h):
         Xout[o + R4], Xout[o + R5], Xout[o + R6], Xout[o + R7] = s3r, s3i, s4r, s4i
 
 
+@njit(cache=True, nogil=True, error_model="numpy")  # no division checks: they keep the loop scalar (41 ns a draw)
+def _draw(Z, n, base, s_of, j_of):
+    """The noise of a whole sample at once: ``Z[i]``, ``Z[n + i]`` = ``noise.normal_pair(mix(base ^ s), j)`` for
+    ``i = s NP + j`` (step s, lane j; ``s_of``, ``j_of`` precomputed) over ``i < n``: one long vector loop where
+    the passes' own draws ran over a pass's few lanes (10 on the paper chain)."""
+    for i in range(n):
+        n1, n2 = normal_pair(mix(base ^ s_of[i]), j_of[i])
+        Z[i] = n1
+        Z[n + i] = n2
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _kick_drawn(S, lo, hi, sig, Z, n, p, layer_of, NP):
+    """``layered._kick`` with the draws of :func:`_draw`: lane j takes those of its step ``p - layer_of[j]``."""
+    for j in range(lo, hi):
+        i = (p - layer_of[j]) * NP + j
+        S[j] += sig[j] * Z[i]
+        S[j + R1] += sig[j] * Z[n + i]
+
+
 @njit(cache=True, nogil=True)
 def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_levels, fs, c_h, detune, out, used,
                         lengths, skip, power, acc, tally, sigma, seed, g0, multirate):
@@ -133,6 +153,10 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
     Fr = np.empty(weights.shape[1])
     Fi = np.empty(weights.shape[1])
     bad = -1
+    cap = 0  # the sample-wide draws (one rate only): their buffer grows with the steps a sample takes
+    Z = np.empty(0)
+    s_of = np.empty(0, np.uint64)
+    j_of = np.empty(0, np.uint64)
     for r in range(abuf.size - n_taps + 1):
         if lengths.size == 0:
             for j in range(N):
@@ -164,6 +188,14 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
                 edge[0, c], edge[0, K + c] = S[(b - 1) * K + c], S[LANES + (b - 1) * K + c]
         Xin, Xout = Xa, Xb
         base = sample_key(seed, g0 + r)  # noise.step_key(seed, sample, s) = mix(base ^ s)
+        drawn = noisy and b == L
+        if drawn:
+            if m * NP > cap:
+                cap = m * NP
+                Z = np.empty(2 * cap)
+                s_of = (np.arange(cap) // NP).astype(np.uint64)
+                j_of = (np.arange(cap) % NP).astype(np.uint64)
+            _draw(Z, m * NP, base, s_of, j_of)
         for p in range(m + b - 1):
             if p < m:  # the first layer's drive: the input at the four stages of step p
                 far, fai, fbr, fbi = Fr[2 * p], Fi[2 * p], Fr[2 * p + 1], Fi[2 * p + 1]
@@ -177,7 +209,9 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
             first = max(0, p - m + 1)
             last = min(b - 1, p)
             _wave_step(S, G, Xin, Xout, first * K, (last - first + 1) * K, K, h)
-            if noisy:
+            if drawn:
+                _kick_drawn(S, first * K, (last + 1) * K, lsig[level], Z, m * NP, p, layer_of, NP)
+            elif noisy:
                 _kick(S, first * K, (last + 1) * K, osc, lsig[level], base, p, layer_of)
             if b < L and last == b - 1:  # layer b - 1 ended its step p - (b - 1), noise included
                 s = p - (b - 1) + 1
