@@ -165,10 +165,11 @@ def main() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         paper = hc.Cochlea.paper()
-        noisy = rtf(paper, opts.seconds, noise=1e-9, fs=16000.0, level_db=60.0)[0]
+        # the whole 60 s, not extrapolated: and the same sound without noise in the same run, the baseline
+        noisy = rtf(paper, 60.0, noise=1e-9, fs=16000.0, level_db=60.0, repeats=1)[0]
+        quiet = rtf(paper, 60.0, fs=16000.0, level_db=60.0, repeats=1)[0]
     print(f"\n60 s of 60 dB SPL noise through the paper chain at 16 kHz with noise = 1e-9 (a noisy emission's "
-          "spectrum): "
-          f"{60 / noisy:.1f} s")
+          f"spectrum): {60 / noisy:.1f} s; without noise {60 / quiet:.1f} s ({quiet / noisy:.2f}x)")
     print(f"\nworst oscillator's RMS envelope error (within {SHOWN_DB:g} dB of the loudest) against rtol = 1e-7, the "
           "listen default cochlea (100 Greenwood channels up to 0.45 fs, 10 chains), 0.3 s sounds\n")
     print("| sound | rtol | envelope error | real-time factor |\n|---|---|---|---|")
