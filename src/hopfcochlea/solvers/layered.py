@@ -26,10 +26,6 @@ from .chain import (
     step_level,
 )
 
-# (numba's cache of this module does not notice a change to these: after editing chain.py, delete the
-# __pycache__/*.nbi files here too; an install replaces every file and so every cache)
-from .noise import mix, normal_pair
-
 #: Lanes a row holds (a layered cochlea of more lanes goes to the generic kernel). A constant, so that the
 #: compiler knows the distance between rows; 8 more than a power of two, so that rows do not share cache sets.
 LANES = 16392
@@ -152,29 +148,13 @@ def _plan(need, KP, fs, c_h, counts, half, lo_need):
     return best, best_b
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _kick(S, lo, hi, osc, sig, base, p, layer_of):
-    """The noise of a step added to the lanes ``lo .. hi``: lane j, at step ``p - layer_of[j]`` of the sample
-    whose key is ``base = noise.sample_key(seed, sample)``, gets ``sig[j] (n1 + i n2)``, the
-    ``noise.normal_pair(mix(base ^ step), osc[j])`` of its oscillator ``osc[j]`` (``chain.integrate_sampled``'s
-    draws, bit for bit: ``noise.step_key``). ``layer_of`` is 0 where all lanes take the same step, each lane's layer
-    in the wavefront's pass. No branch (idle lanes have ``sig = 0``), and each lane mixes its own key (gathering a
-    key per layer did not vectorise: 40 ns a lane against 7), so the draws run in vector instructions."""
-    for i in range(hi - lo):
-        j = np.uint64(lo) + np.uint64(i)
-        n1, n2 = normal_pair(mix(base ^ np.uint64(p - layer_of[j])), osc[j])
-        S[j] += sig[j] * n1
-        S[j + R1] += sig[j] * n2
-
-
 @njit(cache=True, nogil=True)
 def _lane_noise(NP, sigma):
-    """Each of ``NP`` lanes' oscillator (uint64; lane j is oscillator j) and each level's noise scale ``sigma``
-    (levels x N) per lane (0 in the idle lanes after the N oscillators), for ``_kick``."""
-    osc = np.arange(NP).astype(np.uint64)
+    """Each level's noise scale ``sigma`` (levels x N) per lane of ``NP`` (lane j is oscillator j; 0 in the
+    idle lanes after the N oscillators), for ``wavefront._kick_drawn``."""
     sig = np.zeros((sigma.shape[0], NP))
     sig[:, : sigma.shape[1]] = sigma
-    return osc, sig
+    return sig
 
 
 __all__ = ["LANES", "MULTIRATE_LANES", "WIDTH", "half_levels", "layer_lanes", "layer_width"]

@@ -4,7 +4,7 @@ The draws are counter-based: the pair of standard normals of (seed, input sample
 a function of those four integers (SplitMix64 of the counters, then Box-Muller), so the noise of every step is
 fixed by where it is, not by how the sound was chunked or which kernel ran it. Box-Muller's logarithm and sine and
 cosine are written as polynomials in arithmetic that vectorises (no libm call, no branch): the draws of a layer's
-lanes then run in vector instructions (``layered._kick``), within 2.3e-15 of the libm values (tested).
+lanes then run in vector instructions (``wavefront._draw``), within 2.3e-15 of the libm values (tested).
 """
 
 from __future__ import annotations

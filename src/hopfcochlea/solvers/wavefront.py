@@ -30,7 +30,6 @@ from .layered import (
     ROWS,
     _factors,
     _finite_lanes,
-    _kick,
     _lane_noise,
     _plan,
     _rate,
@@ -90,21 +89,24 @@ def _wave_step(S, G, Xin, Xout, lo, n, KP, h):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")  # no division checks: they keep the loop scalar (41 ns a draw)
-def _draw(Z, n, base, s_of, j_of):
-    """The noise of a whole sample at once: ``Z[i]``, ``Z[n + i]`` = ``noise.normal_pair(mix(base ^ s), j)`` for
-    ``i = s NP + j`` (step s, lane j; ``s_of``, ``j_of`` precomputed) over ``i < n``: one long vector loop where
-    the passes' own draws ran over a pass's few lanes (10 on the paper chain)."""
+def _draw(Z, at, n, base, s_of, j_of, j0):
+    """Draws of a sample at once: ``Z[at + i]``, ``Z[at + n + i]`` = ``noise.normal_pair(mix(base ^ s), j)``
+    for step ``s = s_of[i]`` and lane ``j = j0 + j_of[i]``, ``i < n``: one long vector loop where a pass covers
+    only its layers' few lanes (10 on the paper chain)."""
     for i in range(n):
-        n1, n2 = normal_pair(mix(base ^ s_of[i]), j_of[i])
-        Z[i] = n1
-        Z[n + i] = n2
+        n1, n2 = normal_pair(mix(base ^ s_of[i]), np.uint64(j0) + j_of[i])
+        Z[at + i] = n1
+        Z[at + n + i] = n2
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _kick_drawn(S, lo, hi, sig, Z, n, p, layer_of, NP):
-    """``layered._kick`` with the draws of :func:`_draw`: lane j takes those of its step ``p - layer_of[j]``."""
+def _kick_drawn(S, lo, hi, sig, Z, at, n, p, layer_of, j0, m):
+    """The noise of a pass added to the lanes ``lo .. hi``: lane j, at its step ``p - layer_of[j]``, gets
+    ``sig[j] (n1 + i n2)`` of :func:`_draw` (lane-major from lane ``j0`` on, ``m`` steps a lane), which are
+    ``chain.integrate_sampled``'s draws bit for bit (``noise.step_key``). No branch: idle lanes have
+    ``sig = 0``."""
     for j in range(lo, hi):
-        i = (p - layer_of[j]) * NP + j
+        i = at + (j - j0) * m + p - layer_of[j]
         S[j] += sig[j] * Z[i]
         S[j + R1] += sig[j] * Z[n + i]
 
@@ -127,7 +129,7 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
     if NP + K > LANES:  # the rows would overlap (numba does not check bounds)
         raise ValueError("integrate_wavefront: more lanes than LANES; use chain.integrate_sampled")
     noisy = sigma.size > 0
-    osc, lsig = _lane_noise(NP, sigma)
+    lsig = _lane_noise(NP, sigma)
     layer_of = np.arange(NP) // K
     S = np.empty(ROWS * LANES)
     for row in range(ROWS):  # idle lanes: state 0, w = 0, E = E2 = 1, mu = detune = shift = 0 (rate 0)
@@ -147,16 +149,18 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
     slot = np.arange(N)  # acc in oscillator order, which is lane order
     half = half_levels(counts)
     need, lo_need = np.zeros(L), np.zeros(L + 1)
-    two_layer = 2 * layer_of  # a slower layer's noise: fine step 2 (q - (l - b)) + 1 = (2 q + 1 + 2 b) - 2 l
     edge = np.empty((counts[-1] + 1, 2 * K))  # layer b - 1's state (Re, Im per lane) at the fine steps' ends
     half_taps = n_taps // 2
     Fr = np.empty(weights.shape[1])
     Fi = np.empty(weights.shape[1])
     bad = -1
-    cap = 0  # the sample-wide draws (one rate only): their buffer grows with the steps a sample takes
+    # a sample's draws, lane-major: the b K fast lanes at each of the m steps, then the slower lanes at the odd
+    # ones (their steps of 2h take fine step 2k + 1's noise); the index patterns follow m
+    m_drawn = -1
     Z = np.empty(0)
-    s_of = np.empty(0, np.uint64)
-    j_of = np.empty(0, np.uint64)
+    fs_of, fj_of = np.empty(0, np.uint64), np.empty(0, np.uint64)
+    ss_of, sj_of = np.empty(0, np.uint64), np.empty(0, np.uint64)
+    n_fast, n_slow = 0, 0
     for r in range(abuf.size - n_taps + 1):
         if lengths.size == 0:
             for j in range(N):
@@ -188,14 +192,18 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
                 edge[0, c], edge[0, K + c] = S[(b - 1) * K + c], S[LANES + (b - 1) * K + c]
         Xin, Xout = Xa, Xb
         base = sample_key(seed, g0 + r)  # noise.step_key(seed, sample, s) = mix(base ^ s)
-        drawn = noisy and b == L
-        if drawn:
-            if m * NP > cap:
-                cap = m * NP
-                Z = np.empty(2 * cap)
-                s_of = (np.arange(cap) // NP).astype(np.uint64)
-                j_of = (np.arange(cap) % NP).astype(np.uint64)
-            _draw(Z, m * NP, base, s_of, j_of)
+        if noisy:
+            if m != m_drawn:
+                m_drawn = m
+                Z = np.empty(4 * NP * m)
+                i = np.arange(NP * m)
+                fs_of, fj_of = (i % m).astype(np.uint64), (i // m).astype(np.uint64)
+                i = np.arange(NP * (m // 2))
+                ss_of, sj_of = (2 * (i % (m // 2)) + 1).astype(np.uint64), (i // (m // 2)).astype(np.uint64)
+            n_fast, n_slow = b * K * m, (NP - b * K) * (m // 2)
+            _draw(Z, 0, n_fast, base, fs_of, fj_of, 0)
+            if b < L:
+                _draw(Z, 2 * n_fast, n_slow, base, ss_of, sj_of, b * K)
         for p in range(m + b - 1):
             if p < m:  # the first layer's drive: the input at the four stages of step p
                 far, fai, fbr, fbi = Fr[2 * p], Fi[2 * p], Fr[2 * p + 1], Fi[2 * p + 1]
@@ -209,10 +217,8 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
             first = max(0, p - m + 1)
             last = min(b - 1, p)
             _wave_step(S, G, Xin, Xout, first * K, (last - first + 1) * K, K, h)
-            if drawn:
-                _kick_drawn(S, first * K, (last + 1) * K, lsig[level], Z, m * NP, p, layer_of, NP)
-            elif noisy:
-                _kick(S, first * K, (last + 1) * K, osc, lsig[level], base, p, layer_of)
+            if noisy:
+                _kick_drawn(S, first * K, (last + 1) * K, lsig[level], Z, 0, n_fast, p, layer_of, 0, m)
             if b < L and last == b - 1:  # layer b - 1 ended its step p - (b - 1), noise included
                 s = p - (b - 1) + 1
                 for c in range(K):
@@ -230,8 +236,9 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
             first = b + max(0, q - M + 1)
             last = min(L - 1, b + q)
             _wave_step(S, G, Xin, Xout, first * K, (last - first + 1) * K, K, 2.0 * h)
-            if noisy:
-                _kick(S, first * K, (last + 1) * K, osc, lsig[half[level]], base, 2 * q + 1 + 2 * b, two_layer)
+            if noisy:  # lane j of layer l at its step k = q - (l - b)
+                _kick_drawn(S, first * K, (last + 1) * K, lsig[half[level]], Z, 2 * n_fast, n_slow, q + b,
+                            layer_of, b * K, m // 2)
             Xin, Xout = Xout, Xin
         if not _finite_lanes(S, NP):
             bad = r
