@@ -151,7 +151,7 @@ def _plan(need, KP, fs, c_h, counts, half, lo_need):
 @njit(cache=True, nogil=True)
 def _lane_noise(NP, sigma):
     """Each level's noise scale ``sigma`` (levels x N) per lane of ``NP`` (lane j is oscillator j; 0 in the
-    idle lanes after the N oscillators), for ``wavefront._kick_drawn``."""
+    idle lanes after the N oscillators), for ``wavefront._kick``."""
     sig = np.zeros((sigma.shape[0], NP))
     sig[:, : sigma.shape[1]] = sigma
     return sig

@@ -88,27 +88,51 @@ def _wave_step(S, G, Xin, Xout, lo, n, KP, h):
         Xout[o + R4], Xout[o + R5], Xout[o + R6], Xout[o + R7] = s3r, s3i, s4r, s4i
 
 
+@njit(cache=True, nogil=True)
+def _pass_order(m, b, L, K):
+    """The (step, lane) of every draw of a sample in the order of the passes that take them, and where each
+    pass's begin (``off``, passes + 1): the m + b - 1 passes over the first b layers (lane j at step
+    ``p - j // K``), then the slower layers' (lane j of layer l at the fine step ``2 (q + b - l) + 1``, whose
+    noise their step of 2h takes). A pass's lanes are contiguous, so are its draws."""
+    M = m // 2
+    fast, slow = m + b - 1, (M + L - b - 1 if b < L else 0)
+    n = b * K * m + (L - b) * K * M
+    s_of, j_of = np.empty(n, np.uint64), np.empty(n, np.uint64)
+    off = np.empty(fast + slow + 1, np.int64)
+    i = 0
+    for p in range(fast):
+        off[p] = i
+        for j in range(max(0, p - m + 1) * K, (min(b - 1, p) + 1) * K):
+            s_of[i], j_of[i] = p - j // K, j
+            i += 1
+    for q in range(slow):
+        off[fast + q] = i
+        for j in range((b + max(0, q - M + 1)) * K, (min(L - 1, b + q) + 1) * K):
+            s_of[i], j_of[i] = 2 * (q + b - j // K) + 1, j
+            i += 1
+    off[fast + slow] = i
+    return s_of, j_of, off
+
+
 @njit(cache=True, nogil=True, error_model="numpy")  # no division checks: they keep the loop scalar (41 ns a draw)
-def _draw(Z, at, n, base, s_of, j_of, j0):
-    """Draws of a sample at once: ``Z[at + i]``, ``Z[at + n + i]`` = ``noise.normal_pair(mix(base ^ s), j)``
-    for step ``s = s_of[i]`` and lane ``j = j0 + j_of[i]``, ``i < n``: one long vector loop where a pass covers
-    only its layers' few lanes (10 on the paper chain)."""
+def _draw(Z, n, base, s_of, j_of):
+    """A sample's draws at once (:func:`_pass_order`): ``Z[i]``, ``Z[n + i]`` = ``noise.normal_pair(mix(base ^
+    s_of[i]), j_of[i])``, ``chain.integrate_sampled``'s draws bit for bit (``noise.step_key``), in one long
+    vector loop where a pass covers only its layers' few lanes (10 on the paper chain)."""
     for i in range(n):
-        n1, n2 = normal_pair(mix(base ^ s_of[i]), np.uint64(j0) + j_of[i])
-        Z[at + i] = n1
-        Z[at + n + i] = n2
+        n1, n2 = normal_pair(mix(base ^ s_of[i]), j_of[i])
+        Z[i] = n1
+        Z[n + i] = n2
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _kick_drawn(S, lo, hi, sig, Z, at, n, p, layer_of, j0, m):
-    """The noise of a pass added to the lanes ``lo .. hi``: lane j, at its step ``p - layer_of[j]``, gets
-    ``sig[j] (n1 + i n2)`` of :func:`_draw` (lane-major from lane ``j0`` on, ``m`` steps a lane), which are
-    ``chain.integrate_sampled``'s draws bit for bit (``noise.step_key``). No branch: idle lanes have
-    ``sig = 0``."""
-    for j in range(lo, hi):
-        i = at + (j - j0) * m + p - layer_of[j]
-        S[j] += sig[j] * Z[i]
-        S[j + R1] += sig[j] * Z[n + i]
+def _kick(S, lo, hi, sig, Z, at, n):
+    """A pass's noise added to its lanes ``lo .. hi``: lane j gets ``sig[j] (n1 + i n2)``, its draws at ``at``
+    on (contiguous: :func:`_pass_order`). No branch: idle lanes have ``sig = 0``."""
+    for t in range(hi - lo):
+        j = lo + t
+        S[j] += sig[j] * Z[at + t]
+        S[j + R1] += sig[j] * Z[n + at + t]
 
 
 @njit(cache=True, nogil=True)
@@ -130,7 +154,6 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
         raise ValueError("integrate_wavefront: more lanes than LANES; use chain.integrate_sampled")
     noisy = sigma.size > 0
     lsig = _lane_noise(NP, sigma)
-    layer_of = np.arange(NP) // K
     S = np.empty(ROWS * LANES)
     for row in range(ROWS):  # idle lanes: state 0, w = 0, E = E2 = 1, mu = detune = shift = 0 (rate 0)
         S[row * LANES : row * LANES + NP] = 1.0 if row in (3, 5) else 0.0
@@ -154,13 +177,10 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
     Fr = np.empty(weights.shape[1])
     Fi = np.empty(weights.shape[1])
     bad = -1
-    # a sample's draws, lane-major: the b K fast lanes at each of the m steps, then the slower lanes at the odd
-    # ones (their steps of 2h take fine step 2k + 1's noise); the index patterns follow m
-    m_drawn = -1
+    # a sample's draws in the passes' order (:func:`_pass_order`, rebuilt when the plan's m or b changes)
+    m_drawn, b_drawn, n_draw = -1, -1, 0
     Z = np.empty(0)
-    fs_of, fj_of = np.empty(0, np.uint64), np.empty(0, np.uint64)
-    ss_of, sj_of = np.empty(0, np.uint64), np.empty(0, np.uint64)
-    n_fast, n_slow = 0, 0
+    s_of, j_of, off = np.empty(0, np.uint64), np.empty(0, np.uint64), np.empty(0, np.int64)
     for r in range(abuf.size - n_taps + 1):
         if lengths.size == 0:
             for j in range(N):
@@ -193,17 +213,13 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
         Xin, Xout = Xa, Xb
         base = sample_key(seed, g0 + r)  # noise.step_key(seed, sample, s) = mix(base ^ s)
         if noisy:
-            if m != m_drawn:
-                m_drawn = m
-                Z = np.empty(4 * NP * m)
-                i = np.arange(NP * m)
-                fs_of, fj_of = (i % m).astype(np.uint64), (i // m).astype(np.uint64)
-                i = np.arange(NP * (m // 2))
-                ss_of, sj_of = (2 * (i % (m // 2)) + 1).astype(np.uint64), (i // (m // 2)).astype(np.uint64)
-            n_fast, n_slow = b * K * m, (NP - b * K) * (m // 2)
-            _draw(Z, 0, n_fast, base, fs_of, fj_of, 0)
-            if b < L:
-                _draw(Z, 2 * n_fast, n_slow, base, ss_of, sj_of, b * K)
+            if m != m_drawn or b != b_drawn:
+                m_drawn, b_drawn = m, b
+                s_of, j_of, off = _pass_order(m, b, L, K)
+                n_draw = s_of.size
+                if 2 * n_draw > Z.size:
+                    Z = np.empty(2 * n_draw)
+            _draw(Z, n_draw, base, s_of, j_of)
         for p in range(m + b - 1):
             if p < m:  # the first layer's drive: the input at the four stages of step p
                 far, fai, fbr, fbi = Fr[2 * p], Fi[2 * p], Fr[2 * p + 1], Fi[2 * p + 1]
@@ -218,7 +234,7 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
             last = min(b - 1, p)
             _wave_step(S, G, Xin, Xout, first * K, (last - first + 1) * K, K, h)
             if noisy:
-                _kick_drawn(S, first * K, (last + 1) * K, lsig[level], Z, 0, n_fast, p, layer_of, 0, m)
+                _kick(S, first * K, (last + 1) * K, lsig[level], Z, off[p], n_draw)
             if b < L and last == b - 1:  # layer b - 1 ended its step p - (b - 1), noise included
                 s = p - (b - 1) + 1
                 for c in range(K):
@@ -236,9 +252,8 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
             first = b + max(0, q - M + 1)
             last = min(L - 1, b + q)
             _wave_step(S, G, Xin, Xout, first * K, (last - first + 1) * K, K, 2.0 * h)
-            if noisy:  # lane j of layer l at its step k = q - (l - b)
-                _kick_drawn(S, first * K, (last + 1) * K, lsig[half[level]], Z, 2 * n_fast, n_slow, q + b,
-                            layer_of, b * K, m // 2)
+            if noisy:
+                _kick(S, first * K, (last + 1) * K, lsig[half[level]], Z, off[m + b - 1 + q], n_draw)
             Xin, Xout = Xout, Xin
         if not _finite_lanes(S, NP):
             bad = r
