@@ -354,6 +354,13 @@ def test_the_time_domain_above_the_bifurcation_holds_the_spontaneous_emission_do
     td = hc.steady_state(two, hc.TwoTone.from_hz(-60.0, -80.0, 1.3, probe_hz=410.0), method="time")
     np.testing.assert_allclose(td.emission_hz.values, free.component_hz.values[:2], rtol=1e-9)
     np.testing.assert_allclose(td.emission_amplitude.values, free.amplitude.values[:2], rtol=1e-6, atol=0)
+    # every section emitting (mu = 0.1): an independent review kicked each section's phase in a separate RK4 run and
+    # found own (free-phase) lines at sections 1 and 4 only; section 5's band holds 2 f_1 - 2 f_4 + 5 f_p - 4 f_s,
+    # a product of the lines above, which the frequency rule alone had reported as its emission
+    five = hc.Cochlea.geometric(5, 1e5, 2.0, mu=0.1)
+    td = hc.steady_state(five, hc.TwoTone(30.0, 60.0, 8.0), method="time")
+    assert td.locked.values.tolist() == [False, True, True, False, True]
+    assert np.isfinite(td.emission_hz.values).tolist() == [True, False, False, True, False]
     with pytest.raises(hc.InputError, match="verify_step"):
         hc.steady_state(c, hc.TwoTone.from_hz(20.0, 30.0, 1.1, probe_hz=700.0), method="time", verify_step=True)
     with pytest.raises(hc.SelfOscillationError, match="three or more tones"):

@@ -52,7 +52,10 @@ def diagnostics(solved: dict, shape: tuple, dims: tuple) -> dict:
     floq = solved.get("floquet_max_real")
     stable = np.full(shape, False) if floq is None else np.asarray(floq).reshape(shape) < 0
     out["stable"] = _var(dims, stable, "every Floquet exponent (or its bound) has negative real part", "1")
-    if floq is None:
+    if "stable" in solved:  # the time domain above the bifurcation: the state it settles on attracts
+        out["stable"] = _var(dims, np.asarray(solved["stable"]).reshape(shape), "the state the whole chain's "
+                             "integration settles on (an attractor), where it converged", "1")
+    elif floq is None:
         out["stable"].attrs["missing_reason"] = "not computed: stability='none'"
     for name, (long_name, units, fill, reason) in DIAGNOSTICS.items():
         if name in solved:
@@ -143,26 +146,28 @@ def emissions(ds: xr.Dataset, cochlea: Cochlea, stimulus: TwoTone, solved: dict)
     grid = tuple(ds.sizes[d] for d in keep)
     N, src = cochlea.n, np.flatnonzero(cochlea.mu > 0)
     status = np.asarray(solved["status"]).reshape(*grid, N)
-    if "emission_rad_s" in solved:
-        rad = np.asarray(solved["emission_rad_s"]).reshape(*grid, src.size)
-        amp = np.asarray(solved["emission_amplitude"]).reshape(*grid, src.size, N)
+    solved_ok = status[..., src] == OK
+    if "emission_rad_s" in solved:  # known where the source converged: NaN, and not locked, elsewhere
+        rad = np.where(solved_ok, np.asarray(solved["emission_rad_s"]).reshape(*grid, src.size), np.nan)
+        amp = np.where(solved_ok[..., None], np.asarray(solved["emission_amplitude"]).reshape(*grid, src.size, N),
+                       np.nan)
         how = ("the largest line within 30 % of the source's CF off the lattice w_p + n (w_s - w_p) and off the "
-               "lines of emissions from above, above 1e-5 of its largest response (time domain, "
-               "docs/numerics.md Sec. 2.8)")
+               "lines of emissions from above, above 1e-5 of its largest response, and below another source its "
+               "phase free (a kick stays), else slaved: locked (time domain, docs/numerics.md Sec. 2.8)")
     else:
-        solved_ok = status[..., src] == OK
         rad = np.full((*grid, src.size), np.nan)
         amp = np.where(solved_ok[..., None], 0.0, np.nan) * np.ones(N)
         how = "harmonic balance: a periodic state is entrained (locked) wherever it solved"
-    locked = np.isnan(rad) & np.isfinite(amp).all(axis=-1)
+    locked = solved_ok & np.isnan(rad)
     dims = (*keep, "source")
     variables = {
         "locked": _var(dims, locked, "the source has no line of its own: the tones (or an emission from above) "
-                       "entrain it", "1", method=how),
+                       "entrain it; False where unlocked or not solved (see status)", "1", method=how),
         "emission_hz": _var(dims, rad / (2 * np.pi), "frequency of the source's emission (NaN: locked or not "
                             "solved)", HZ),
         "emission_amplitude": _var((*dims, "oscillator"), amp, "amplitude of the source's emission line at each "
-                                   "oscillator (0 above the source and where locked)", AMPLITUDE_UNITS),
+                                   "oscillator (0 above the source and where locked, NaN where not solved)",
+                                   AMPLITUDE_UNITS),
     }
     source = xr.Variable("source", cochlea.oscillator[src], {"long_name": "the emitting section (mu > 0)",
                                                               "units": "1"})

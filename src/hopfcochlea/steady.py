@@ -28,7 +28,7 @@ from .errors import InputError, NotConvergedError, SelfOscillationError
 from .model import Cochlea
 from .solvers import hb_chain
 from .solvers.coefficients import floquet_bound
-from .status import OK, TIME_BUDGET, VERIFY_FAILED
+from .status import OK, TIME_BUDGET, UNSTABLE, VERIFY_FAILED
 from .status import summary as status_summary
 from .stimulus import Tones, TwoTone
 from .units import HZ, RAD_S
@@ -360,15 +360,19 @@ def _finish(ds: xr.Dataset, strict: bool) -> xr.Dataset:
         problem = (f"{ds.attrs['solver']} failed at {int(bad.sum())} of {bad.size} (point, oscillator) pairs "
                    f"({status_summary(status.values)}), first at {_grid_label(ds, status.dims, bad)}")
         budget = status.values == TIME_BUDGET
-        if budget.any() and "sup_ratio" in ds.coords:
+        if budget.any() and "sup_ratio" in ds.coords and ds.attrs.get("solver") != PATHS["unlocked"]:
             beat = 2 * np.pi / np.abs(ds.sup_rad_s.values - float(ds.probe_rad_s))
             if np.max(beat) > ds.attrs.get("max_time_s", np.inf):
                 problem += (f"; the beat period 2 pi/|w_s - w_p| = {np.max(beat):.4g} s exceeds the simulated-time "
                             f"budget max_time_s = {ds.attrs['max_time_s']:g} s: use method='hb' (no such limit) or a "
                             "larger max_time_s")
         if budget.any() and ds.attrs.get("solver") == PATHS["unlocked"]:
-            problem += ("; a quasi-periodic state needs windows that resolve each emission beside the lattice "
-                        "(docs/numerics.md Sec. 2.8): a larger max_time_s")
+            problem += ("; a quasi-periodic state needs windows that resolve each emission beside the lattice, "
+                        "longer where a line of the emission's torus nearly meets a lattice line (docs/numerics.md "
+                        "Sec. 2.8): a larger max_time_s")
+        if (status.values == UNSTABLE).any() and "mu" in ds.coords and bool((ds.mu > 0).any()):
+            problem += ("; harmonic balance's periodic state is unstable there (the tones may not entrain the "
+                        "emission): method='time' gives the response the chain settles on")
         ds.attrs["problems"] = problem
         if strict:
             raise NotConvergedError(problem + "; see the dataset's status variable", dataset=ds)

@@ -21,12 +21,13 @@ and each window is analysed:
   refined by maximising the windowed DFT's modulus (``scipy.optimize.minimize_scalar``), its amplitude at every
   section the windowed DFT at that frequency; none above the floor: entrained (``locked``) by the tones or by an
   emission from above;
+* below another emitting section a product of the lines above can land in the band: a line there counts as the
+  source's own only if its phase is free (:func:`_own_lines`: a kick to the source's state stays);
 * each window is twice the last, and at least so long that every emission lies ``SEPARATION_BINS`` bins from
   every lattice line and from the lines of the emissions from above: the transient decays meanwhile, and so
   does the leakage into the lattice of the emissions' torus (the dense set of lines ``m (w_e - w_p) + n D``),
-  ~128x with each doubling; two successive windows must agree to ``rtol`` (lattice components above 10 ``LEAK``
-  of the oscillator's largest response, relatively; the emissions' amplitudes relative to that response, their
-  frequencies relatively).
+  ~128x with each doubling; two successive windows must agree to ``rtol`` at each oscillator (:func:`_changes`),
+  and an oscillator that does is ``ok`` when the budget runs out. The step is the time domain's for ``rtol / 4``.
 """
 
 from __future__ import annotations
@@ -50,6 +51,8 @@ GUARD_BINS = 6
 WINDOW = (0.3125, 0.46875, 0.1875, 0.03125)
 #: The emission lies at least this many bins from every lattice line (leakage 2.2e-9 of it, measured).
 SEPARATION_BINS = 24
+#: The kick to a source's state with which :func:`_own_lines` tells its own emission from a slaved line, rad.
+KICK_RAD = 1.0
 #: The shortest window, beat periods.
 MIN_PERIODS = 32
 #: A section's own emission lies within BAND of its CF (a tone or an emission from above pulls it, by a few %).
@@ -71,7 +74,7 @@ class UnlockedResult:
     emission_rad_s: np.ndarray  # (source,)
     emission_amplitude: np.ndarray  # (source, oscillator)
     status: np.ndarray
-    change: float
+    change: np.ndarray  # (oscillator,): the last windows' relative change
     simulated_time_s: float
     n_steps: int
     step_s: float
@@ -147,7 +150,7 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, feeds: np.ndarray, wp: f
     P = 2 * int(np.ceil(1.25 * band / abs(D)))
     T_beat = 2 * np.pi / abs(D)
     dt = T_beat / P
-    h_max = chain_step(cf, mu, nu, amp, wp, td.step_size_constant(rtol))
+    h_max = chain_step(cf, mu, nu, amp, wp, td.step_size_constant(rtol / 4))  # the step's error below rtol
     every = max(1, int(np.ceil(dt / h_max)))
     h = dt / every
     sign = 1 if D > 0 else -1
@@ -156,30 +159,28 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, feeds: np.ndarray, wp: f
     M = MIN_PERIODS
     t, steps = 0.0, 0
     prev = None
-    change = np.inf
     status = np.full(N, TIME_BUDGET, dtype=np.int64)
     spec = np.full((N, 2 * K + 1), np.nan + 0j)
     e_rad = np.full(sources.size, np.nan)
     e_amp = np.full((sources.size, N), np.nan)
     n_lat = np.arange(-K, K + 1)
     below = [downstream(feeds, q) for q in sources]
+    chg = np.full(N, np.inf)
     while t + M * P * every * h <= max_time_s:
-        rec = np.empty((M * P, N), dtype=complex)
         t0 = t
-        t = integrate_chain(u, cf, mu, kappa, feeds, wp, amp, nu, t0, h, M * P * every, every, rec)
+        rec, t = _window(u, cf, mu, kappa, feeds, wp, amp, nu, t0, h, M, P, every)
         steps += M * P * every
-        if not np.isfinite(t):
+        if rec is None:
             status[:] = NON_FINITE
             t = t0
             break
-        t = t0 + M * P * every * h  # the window's end, without the rounding of n_steps additions of h
         win = general_cosine(M * P, WINDOW, sym=False)
         X = np.fft.fft(win[:, None] * rec, axis=0)
         spec = (X[_lattice_bins(M, P, K, sign)] / win.sum()).T * np.exp(-1j * n_lat * D * t0)
         big = np.abs(rec).max(axis=0)  # the whole response, emissions too: the scale of every leakage
         e_rad = np.full(sources.size, np.nan)
         e_amp = np.zeros((sources.size, N))
-        need = MIN_PERIODS
+        need = np.full(sources.size, MIN_PERIODS)
         for i, q in enumerate(sources):
             # an emission that reaches q from above is that source's: q's own is another line, or none
             above = [k for k in range(i) if q in below[k] and np.isfinite(e_rad[k])]
@@ -188,36 +189,92 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, feeds: np.ndarray, wp: f
                              ((1 - BAND) * cf[q] - wp, (1 + BAND) * cf[q] - wp))
             if nu_e is None:
                 continue
-            phase = np.exp(-1j * nu_e * dt * np.arange(M * P))
             # above the source the emission is exactly absent (the chain feeds forward): not its leakage
-            e_amp[i, below[i]] = np.abs((win * phase) @ rec[:, below[i]]) / win.sum()
+            e_amp[i, below[i]] = np.abs(_line(rec[:, below[i]], win, nu_e, dt))
             e_rad[i] = wp + nu_e
             # the emission to the nearest lattice line, and to the upstream emissions' lines
             sep = min(float(np.min(np.abs(nu_e - n_lat * D))), float(_distance(np.array([nu_e]), upstream, D)[0]))
-            need = max(need, int(np.ceil(SEPARATION_BINS * abs(D) / max(sep, 1e-300))))
+            need[i] = int(np.ceil(SEPARATION_BINS * abs(D) / max(sep, 1e-300)))
         if progress is not None:
             progress(min(t, max_time_s), max_time_s)
         if prev is not None:
-            p_spec, p_rad, p_amp = prev
-            keep = np.abs(spec) > 10 * LEAK * big[:, None]
-            excess = np.maximum(np.abs(spec - p_spec) - 2 * LEAK * big[:, None], 0.0)
-            change = float(np.max(excess[keep] / np.abs(spec)[keep], initial=0.0))
-            same = np.isnan(e_rad) == np.isnan(p_rad)
-            if same.all():
-                e = ~np.isnan(e_rad)
-                amp_ref = np.broadcast_to(big, e_amp[e].shape)
-                change = max(change, float(np.max(np.abs(e_amp[e] - p_amp[e]) / amp_ref, initial=0.0)),
-                             float(np.max(np.abs(e_rad[e] - p_rad[e]) / e_rad[e], initial=0.0)))
-            else:
-                change = np.inf
-            if change <= rtol and need <= M:
-                status[:] = OK
+            chg = _changes(spec, e_rad, e_amp, prev, big, below)
+            for i in range(sources.size):
+                if need[i] > M:  # the emission is not yet resolved beside the lattice
+                    chg[below[i]] = np.inf
+            if np.all(chg <= rtol):
                 break
         prev = (spec, e_rad, e_amp)
         # longer windows: the transient decays meanwhile, and the torus lines' leakage into the lattice (lines
         # m (w_e - w_p) + n D, a dense set) falls ~128x with each doubling of the window
-        M = max(2 * M, need)
-    return UnlockedResult(spec, e_rad, e_amp, status, change, t, steps, h, M * P * dt)
+        M = max(2 * M, int(need.max(initial=MIN_PERIODS)))
+    if (status != NON_FINITE).all():
+        status[chg <= rtol] = OK
+    if (status == OK).all():
+        steps += _own_lines(u, cf, mu, kappa, feeds, wp, amp, nu, t, h, M, P, every, dt, sources, below, e_rad,
+                            e_amp)
+    return UnlockedResult(spec, e_rad, e_amp, status, chg, t, steps, h, M * P * dt)
+
+
+def _window(u, cf, mu, kappa, feeds, wp, amp, nu, t0, h, M, P, every):
+    """One window of M beat periods from ``t0`` (``u`` carried on in place): its samples and its end time, or
+    (None, t0) if the state became non-finite."""
+    rec = np.empty((M * P, cf.size), dtype=complex)
+    t = integrate_chain(u, cf, mu, kappa, feeds, wp, amp, nu, t0, h, M * P * every, every, rec)
+    if not np.isfinite(t):
+        return None, t0
+    return rec, t0 + M * P * every * h  # the window's end, without the rounding of n additions of h
+
+
+def _line(rec: np.ndarray, win: np.ndarray, nu: float, dt: float) -> np.ndarray:
+    """The windowed DFT of the samples (sample x section) at the rotating-frame frequency ``nu``: the line's
+    complex amplitude at each section, phase referred to the window's start."""
+    phase = np.exp(-1j * nu * dt * np.arange(rec.shape[0]))
+    return ((win * phase) @ rec) / win.sum()
+
+
+def _changes(spec, e_rad, e_amp, prev, big, below) -> np.ndarray:
+    """Per oscillator, the relative change from the last window: its lattice components above 10 ``LEAK`` of
+    its largest response (after 2 ``LEAK`` of it for leakage), the amplitudes of the emissions there relative
+    to that response, their frequencies relatively (inf where an emission appeared or vanished)."""
+    p_spec, p_rad, p_amp = prev
+    keep = np.abs(spec) > 10 * LEAK * big[:, None]
+    excess = np.maximum(np.abs(spec - p_spec) - 2 * LEAK * big[:, None], 0.0)
+    chg = np.max(np.where(keep, excess / np.where(keep, np.abs(spec), 1.0), 0.0), axis=1)
+    for i, rows in enumerate(below):
+        if np.isnan(e_rad[i]) != np.isnan(p_rad[i]):
+            chg[rows] = np.inf
+        elif not np.isnan(e_rad[i]):
+            chg[rows] = np.maximum(chg[rows], np.abs(e_amp[i, rows] - p_amp[i, rows]) / big[rows])
+            chg[rows] = np.maximum(chg[rows], abs(e_rad[i] - p_rad[i]) / e_rad[i])
+    return chg
+
+
+def _own_lines(u, cf, mu, kappa, feeds, wp, amp, nu, t, h, M, P, every, dt, sources, below, e_rad, e_amp) -> int:
+    """The phase test of a line found at a source below another emitting source: its own emission's phase is
+    free, so a kick of ``KICK_RAD`` to the source's state keeps the line shifted; a line slaved to the emissions
+    and tones above it (a product of theirs that lands near its CF) returns to its phase. One more window from
+    the final state, and one per such source with its state kicked; a line whose phase moved by less than
+    ``KICK_RAD / 2`` over that window is not the source's own: the source is entrained (NaN, 0). Returns the
+    steps taken."""
+    todo = [i for i, q in enumerate(sources) if np.isfinite(e_rad[i])
+            and any(q in below[k] for k in range(i))]
+    if not todo:
+        return 0
+    win = general_cosine(M * P, WINDOW, sym=False)
+    ref, _ = _window(u.copy(), cf, mu, kappa, feeds, wp, amp, nu, t, h, M, P, every)
+    for i in todo:
+        q = sources[i]
+        kicked = u.copy()
+        kicked[q] *= np.exp(1j * KICK_RAD)
+        rec, _ = _window(kicked, cf, mu, kappa, feeds, wp, amp, nu, t, h, M, P, every)
+        if ref is None or rec is None:
+            continue
+        nu_e = e_rad[i] - wp
+        a, b = _line(ref[:, q : q + 1], win, nu_e, dt)[0], _line(rec[:, q : q + 1], win, nu_e, dt)[0]
+        if abs(np.angle(b / a)) < KICK_RAD / 2:
+            e_rad[i], e_amp[i] = np.nan, 0.0
+    return (len(todo) + 1) * M * P * every
 
 
 def solve_points(cf: np.ndarray, mu: np.ndarray, kappa: float, feeds: np.ndarray, wp: np.ndarray, D: np.ndarray,
@@ -227,11 +284,12 @@ def solve_points(cf: np.ndarray, mu: np.ndarray, kappa: float, feeds: np.ndarray
     [, component]), and the emissions, (point, source[, oscillator])."""
     B, N, S = wp.size, cf.size, int(np.sum(mu > 0))
     out = {"spectrum": np.empty((B, N, 2 * K + 1), complex), "status": np.empty((B, N), np.int64),
+           "stable": np.empty((B, N), bool),
            "emission_rad_s": np.empty((B, S)), "emission_amplitude": np.empty((B, S, N)), "K": K,
            "change": np.empty((B, N)), "simulated_time_s": np.empty((B, N)), "n_steps": np.empty((B, N), np.int64)}
     for b in range(B):
         r = solve(cf, mu, kappa, feeds, float(wp[b]), float(D[b]), complex(f[b]), complex(g[b]), K, rtol, max_time_s)
-        out["spectrum"][b], out["status"][b] = r.spectrum, r.status
+        out["spectrum"][b], out["status"][b], out["stable"][b] = r.spectrum, r.status, r.status == OK
         out["emission_rad_s"][b], out["emission_amplitude"][b] = r.emission_rad_s, r.emission_amplitude
         out["change"][b], out["simulated_time_s"][b], out["n_steps"][b] = r.change, r.simulated_time_s, r.n_steps
         if progress is not None:
