@@ -27,7 +27,7 @@ and each window is analysed:
   every lattice line and from the lines of the emissions from above: the transient decays meanwhile, and so
   does the leakage into the lattice of the emissions' torus (the dense set of lines ``m (w_e - w_p) + n D``),
   ~128x with each doubling; two successive windows must agree to ``rtol`` at each oscillator (:func:`_changes`),
-  and an oscillator that does is ``ok`` when the budget runs out. The step is the time domain's for ``rtol / 4``.
+  and an oscillator that does is ``ok`` when the budget runs out. The step is the time domain's for ``rtol / 8``.
 """
 
 from __future__ import annotations
@@ -51,8 +51,9 @@ GUARD_BINS = 6
 WINDOW = (0.3125, 0.46875, 0.1875, 0.03125)
 #: The emission lies at least this many bins from every lattice line (leakage 2.2e-9 of it, measured).
 SEPARATION_BINS = 24
-#: The kick to a source's state with which :func:`_own_lines` tells its own emission from a slaved line, rad.
-KICK_RAD = 1.0
+#: The kicks to a source's state with which :func:`_own_lines` tells its own emission from a slaved line, and the
+#: least move of an own line's phase, rad.
+KICKS_RAD, OWN_RAD = (1.0, 2.0), 1e-2
 #: The shortest window, beat periods.
 MIN_PERIODS = 32
 #: A section's own emission lies within BAND of its CF (a tone or an emission from above pulls it, by a few %).
@@ -150,7 +151,7 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, feeds: np.ndarray, wp: f
     P = 2 * int(np.ceil(1.25 * band / abs(D)))
     T_beat = 2 * np.pi / abs(D)
     dt = T_beat / P
-    h_max = chain_step(cf, mu, nu, amp, wp, td.step_size_constant(rtol / 4))  # the step's error below rtol
+    h_max = chain_step(cf, mu, nu, amp, wp, td.step_size_constant(rtol / 8))  # the step's error below rtol
     every = max(1, int(np.ceil(dt / h_max)))
     h = dt / every
     sign = 1 if D > 0 else -1
@@ -252,29 +253,33 @@ def _changes(spec, e_rad, e_amp, prev, big, below) -> np.ndarray:
 
 def _own_lines(u, cf, mu, kappa, feeds, wp, amp, nu, t, h, M, P, every, dt, sources, below, e_rad, e_amp) -> int:
     """The phase test of a line found at a source below another emitting source: its own emission's phase is
-    free, so a kick of ``KICK_RAD`` to the source's state keeps the line shifted; a line slaved to the emissions
-    and tones above it (a product of theirs that lands near its CF) returns to its phase. One more window from
-    the final state, and one per such source with its state kicked; a line whose phase moved by less than
-    ``KICK_RAD / 2`` over that window is not the source's own: the source is entrained (NaN, 0). Returns the
-    steps taken."""
+    free, so a kick to the source's state leaves the line shifted; a line slaved to the emissions and tones above
+    it (a product of theirs that lands near its CF) returns to its phase. One more window from the final state,
+    and one per kick of ``KICKS_RAD`` per such source; a line whose phase moved by less than ``OWN_RAD`` under
+    every kick is not the source's own: the source is entrained (NaN, 0). A free phase moves by an amount that
+    depends on the instant kicked (a review saw 0.038 rad for a 1 rad kick of an own line, 0.15 rad for 2 rad),
+    hence two kicks and a threshold near 0. Returns the steps taken."""
     todo = [i for i, q in enumerate(sources) if np.isfinite(e_rad[i])
             and any(q in below[k] for k in range(i))]
     if not todo:
         return 0
     win = general_cosine(M * P, WINDOW, sym=False)
     ref, _ = _window(u.copy(), cf, mu, kappa, feeds, wp, amp, nu, t, h, M, P, every)
+    if ref is None:
+        return M * P * every
     for i in todo:
-        q = sources[i]
-        kicked = u.copy()
-        kicked[q] *= np.exp(1j * KICK_RAD)
-        rec, _ = _window(kicked, cf, mu, kappa, feeds, wp, amp, nu, t, h, M, P, every)
-        if ref is None or rec is None:
-            continue
-        nu_e = e_rad[i] - wp
-        a, b = _line(ref[:, q : q + 1], win, nu_e, dt)[0], _line(rec[:, q : q + 1], win, nu_e, dt)[0]
-        if abs(np.angle(b / a)) < KICK_RAD / 2:
+        q, nu_e = sources[i], e_rad[i] - wp
+        a = _line(ref[:, q : q + 1], win, nu_e, dt)[0]
+        moved = 0.0
+        for kick in KICKS_RAD:
+            kicked = u.copy()
+            kicked[q] *= np.exp(1j * kick)
+            rec, _ = _window(kicked, cf, mu, kappa, feeds, wp, amp, nu, t, h, M, P, every)
+            if rec is not None:
+                moved = max(moved, abs(np.angle(_line(rec[:, q : q + 1], win, nu_e, dt)[0] / a)))
+        if moved < OWN_RAD:
             e_rad[i], e_amp[i] = np.nan, 0.0
-    return (len(todo) + 1) * M * P * every
+    return (len(todo) * len(KICKS_RAD) + 1) * M * P * every
 
 
 def solve_points(cf: np.ndarray, mu: np.ndarray, kappa: float, feeds: np.ndarray, wp: np.ndarray, D: np.ndarray,
