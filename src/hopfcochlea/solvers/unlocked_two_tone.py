@@ -141,7 +141,10 @@ def _emission(x: np.ndarray, X: np.ndarray, win: np.ndarray, dt: float, M: int, 
 def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, feeds: np.ndarray, wp: float, D: float, f: complex,
           g: complex, K: int, rtol: float, max_time_s: float,
           progress: Callable[[float, float], None] | None = None) -> UnlockedResult:
-    """Integrate the chain until two windows of one length agree to ``rtol`` or ``max_time_s`` is spent."""
+    """Integrate the chain in windows, each twice the last, until two successive ones agree to ``rtol`` at every
+    oscillator or the next would pass ``max_time_s`` (then the oscillators that agreed are ``ok``, the others
+    ``time_budget``); then the phase test (:func:`_own_lines`) of the lines found at converged sources below
+    another emitter."""
     N = cf.size
     sources = np.flatnonzero(mu > 0)
     nu = np.array([0.0, D])
@@ -167,8 +170,9 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, feeds: np.ndarray, wp: f
     n_lat = np.arange(-K, K + 1)
     below = [downstream(feeds, q) for q in sources]
     chg = np.full(N, np.inf)
+    used = M
     while t + M * P * every * h <= max_time_s:
-        t0 = t
+        t0, used = t, M
         rec, t = _window(u, cf, mu, kappa, feeds, wp, amp, nu, t0, h, M, P, every)
         steps += M * P * every
         if rec is None:
@@ -211,10 +215,9 @@ def solve(cf: np.ndarray, mu: np.ndarray, kappa: float, feeds: np.ndarray, wp: f
         M = max(2 * M, int(need.max(initial=MIN_PERIODS)))
     if (status != NON_FINITE).all():
         status[chg <= rtol] = OK
-    if (status == OK).all():
-        steps += _own_lines(u, cf, mu, kappa, feeds, wp, amp, nu, t, h, M, P, every, dt, sources, below, e_rad,
-                            e_amp)
-    return UnlockedResult(spec, e_rad, e_amp, status, chg, t, steps, h, M * P * dt)
+        steps += _own_lines(u, cf, mu, kappa, feeds, wp, amp, nu, t, h, used, P, every, dt, sources, below, e_rad,
+                            e_amp, status)
+    return UnlockedResult(spec, e_rad, e_amp, status, chg, t, steps, h, used * P * dt)
 
 
 def _window(u, cf, mu, kappa, feeds, wp, amp, nu, t0, h, M, P, every):
@@ -251,7 +254,8 @@ def _changes(spec, e_rad, e_amp, prev, big, below) -> np.ndarray:
     return chg
 
 
-def _own_lines(u, cf, mu, kappa, feeds, wp, amp, nu, t, h, M, P, every, dt, sources, below, e_rad, e_amp) -> int:
+def _own_lines(u, cf, mu, kappa, feeds, wp, amp, nu, t, h, M, P, every, dt, sources, below, e_rad, e_amp,
+               status) -> int:
     """The phase test of a line found at a source below another emitting source: its own emission's phase is
     free, so a kick to the source's state leaves the line shifted; a line slaved to the emissions and tones above
     it (a product of theirs that lands near its CF) returns to its phase. One more window from the final state,
@@ -259,7 +263,7 @@ def _own_lines(u, cf, mu, kappa, feeds, wp, amp, nu, t, h, M, P, every, dt, sour
     every kick is not the source's own: the source is entrained (NaN, 0). A free phase moves by an amount that
     depends on the instant kicked (a review saw 0.038 rad for a 1 rad kick of an own line, 0.15 rad for 2 rad),
     hence two kicks and a threshold near 0. Returns the steps taken."""
-    todo = [i for i, q in enumerate(sources) if np.isfinite(e_rad[i])
+    todo = [i for i, q in enumerate(sources) if np.isfinite(e_rad[i]) and status[q] == OK
             and any(q in below[k] for k in range(i))]
     if not todo:
         return 0
