@@ -154,11 +154,13 @@ def main() -> None:
         for rtol in (5e-4, 1e-3, 1e-2):
             r, m = rtf(default, opts.seconds, rtol=rtol)
             rows.append((f"N = 100 (10 chains), rtol = {rtol:g}", r, m))
+        r, m = rtf(default, opts.seconds, noise=1e-9)
+        rows.append(("N = 100 (10 chains), noise = 1e-9 (the draws: ~1200 pairs a sample)", r, m))
     expo = np.polyfit(np.log(ns[1:]), np.log(times[1:]), 1)[0]
     print(f"44.1 kHz white noise at 70 dB SPL, {opts.seconds:g} s per measurement after {PRIME_S:g} s\n")
     print("| cochlea | real-time factor | mean steps per sample | ns per channel-sample | of CARFAC's "
           "throughput |\n|---|---|---|---|---|")
-    for (name, r, m), n in zip(rows, [*ns, 100, 100, 100, 100, 100, 100], strict=True):
+    for (name, r, m), n in zip(rows, [*ns, 100, 100, 100, 100, 100, 100, 100], strict=True):
         per = 1e9 / (r * FS * n)
         print(f"| {name} | {r:.3g}x | {m:.3g} | {per:.3g} | {CARFAC_NS_PER_CHANNEL_SAMPLE / per:.3f} |")
     print(f"\nCARFAC C++ (cited, 83 channels, one thread): {CARFAC_NS_PER_CHANNEL_SAMPLE:g} ns per channel-sample")
