@@ -50,13 +50,14 @@ def diagnostics(solved: dict, shape: tuple, dims: tuple) -> dict:
     out["status"] = xr.Variable(dims, status.astype(np.int8), flag_attrs())
     out["converged"] = _var(dims, status == OK, "solver reached its tolerance (status == ok)", "1")
     floq = solved.get("floquet_max_real")
-    stable = np.full(shape, False) if floq is None else np.asarray(floq).reshape(shape) < 0
-    out["stable"] = _var(dims, stable, "every Floquet exponent (or its bound) has negative real part", "1")
     if "stable" in solved:  # the time domain above the bifurcation: the state it settles on attracts
         out["stable"] = _var(dims, np.asarray(solved["stable"]).reshape(shape), "the state the whole chain's "
                              "integration settles on (an attractor), where it converged", "1")
-    elif floq is None:
-        out["stable"].attrs["missing_reason"] = "not computed: stability='none'"
+    else:
+        stable = np.full(shape, False) if floq is None else np.asarray(floq).reshape(shape) < 0
+        out["stable"] = _var(dims, stable, "every Floquet exponent (or its bound) has negative real part", "1")
+        if floq is None:
+            out["stable"].attrs["missing_reason"] = "not computed: stability='none'"
     for name, (long_name, units, fill, reason) in DIAGNOSTICS.items():
         if name in solved:
             out[name] = _var(dims, np.asarray(solved[name]).reshape(shape), long_name, units)
