@@ -33,6 +33,16 @@ def interleaved(n: int, chains: int) -> np.ndarray:
     return np.maximum(np.arange(n) - chains, -1)
 
 
+def downstream(feeds: np.ndarray, q: int) -> np.ndarray:
+    """0-based indices of the oscillators that oscillator ``q`` (0-based) drives, directly or through others,
+    ``q`` first (``feeds[j] < j``: one pass in order)."""
+    mask = np.zeros(len(feeds), bool)
+    mask[q] = True
+    for j in range(q + 1, len(feeds)):
+        mask[j] = feeds[j] >= 0 and mask[feeds[j]]
+    return np.flatnonzero(mask)
+
+
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)

@@ -19,7 +19,7 @@ import xarray as xr
 from numpy.typing import ArrayLike
 
 from ..errors import InputError, real_scalar, reals
-from ..model import Cochlea
+from ..model import Cochlea, downstream
 from ..solvers.limit_cycle import unlocked_state
 from ..solvers.locked import lock_amplitude
 from ..solvers.single_tone import locked_cascade, single_tone_cascade, single_tone_inverse
@@ -67,7 +67,7 @@ def spontaneous(cochlea: Cochlea, noise: ArrayLike | None = None, duration_s: fl
     amp = np.zeros((src.size, n))
     status = np.full((src.size, n), OK, dtype=np.int64)
     for k, s in enumerate(src):
-        below = np.array([j for j in range(n) if s in cochlea.path(j + 1)[:-1]], dtype=np.int64)
+        below = downstream(cochlea.feeds, s)[1:]
         amp[k, s] = np.sqrt(cochlea.mu[s])
         if below.size:
             # the sub-graph fed by s, its input the emission's tone (kappa z_s), in the order of the cochlea

@@ -40,6 +40,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 from scipy.signal.windows import general_cosine
 
+from ..model import downstream
 from ..status import NON_FINITE, OK, TIME_BUDGET
 from . import time_domain as td
 from .chain import chain_step, integrate_chain
@@ -82,15 +83,6 @@ class UnlockedResult:
     window_s: float
 
 
-def downstream(feeds: np.ndarray, q: int) -> np.ndarray:
-    """The sections ``q`` drives, itself included (``feeds[j] < j``: one pass in order)."""
-    mask = np.zeros(len(feeds), bool)
-    mask[q] = True
-    for j in range(q + 1, len(feeds)):
-        mask[j] = feeds[j] >= 0 and mask[feeds[j]]
-    return np.flatnonzero(mask)
-
-
 def _lattice_bins(M: int, P: int, K: int, sign: int) -> np.ndarray:
     return (sign * M * np.arange(-K, K + 1)) % (M * P)
 
@@ -127,14 +119,8 @@ def _emission(x: np.ndarray, X: np.ndarray, win: np.ndarray, dt: float, M: int, 
     if mag[best] <= floor * win.sum():
         return None
     nu0 = (best if best < n // 2 else best - n) * bin_rad
-    t = dt * k
-    wx = win * x
-
-    def minus_mod(nu: float) -> float:
-        return -abs(np.dot(wx, np.exp(-1j * nu * t)))
-
-    res = minimize_scalar(minus_mod, bounds=(nu0 - bin_rad, nu0 + bin_rad), method="bounded",
-                          options={"xatol": 1e-7 * bin_rad})
+    res = minimize_scalar(lambda nu: -abs(_line(x, win, nu, dt)), bounds=(nu0 - bin_rad, nu0 + bin_rad),
+                          method="bounded", options={"xatol": 1e-7 * bin_rad})
     return float(res.x)
 
 
@@ -231,7 +217,7 @@ def _window(u, cf, mu, kappa, feeds, wp, amp, nu, t0, h, M, P, every):
 
 
 def _line(rec: np.ndarray, win: np.ndarray, nu: float, dt: float) -> np.ndarray:
-    """The windowed DFT of the samples (sample x section) at the rotating-frame frequency ``nu``: the line's
+    """The windowed DFT of the samples (sample [x section]) at the rotating-frame frequency ``nu``: the line's
     complex amplitude at each section, phase referred to the window's start."""
     phase = np.exp(-1j * nu * dt * np.arange(rec.shape[0]))
     return ((win * phase) @ rec) / win.sum()
