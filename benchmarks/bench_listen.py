@@ -37,27 +37,36 @@ PRIME_S = 0.5
 
 def rtf(cochlea: hc.Cochlea, seconds: float, generic: bool = False, repeats: int = 3, rtol: float = 1e-4,
         output_rate_hz: float | None = 1050.0, noise: float = 0.0,
-        fs: float = FS, level_db: float = 70.0) -> tuple[float, float]:
+        fs: float = FS, level_db: float = 70.0, error: bool = False) -> tuple[float, float, float]:
     """Seconds of audio per second of compute, the best of ``repeats`` runs (the shared machine only ever slows a
-    run down), and the mean steps per sample of the timed part. Each run primes its stream with ``PRIME_S`` of
-    the noise (which also compiles), then times the next ``seconds``. ``generic``: the complex-valued kernel of
-    ``solvers.chain`` even where the cochlea is layered chains (the baseline of ``solvers.layered``). The envelope
-    is decimated to ``output_rate_hz`` (None: the full-rate complex response, ``listen``'s default)."""
+    run down), the mean steps per sample of the timed part, and (``error``) the worst oscillator's RMS envelope
+    error of the timed part against an rtol = 1e-7 run of the same sound (:func:`worst_error`; NaN otherwise, and
+    with noise, whose draws follow the step plan). Each run primes its stream with ``PRIME_S`` of the noise (which
+    also compiles), then times the next ``seconds``. ``generic``: the complex-valued kernel of ``solvers.chain``
+    even where the cochlea is layered chains (the baseline of ``solvers.wavefront``). The envelope is decimated to
+    ``output_rate_hz`` (None: the full-rate complex response, ``listen``'s default)."""
     w = hc.Waveform.noise(level_db, PRIME_S + seconds, fs, seed=0)
     n0 = int(PRIME_S * fs)
     peak = float(20 * np.log10(np.abs(w.samples).max() / 1e-4)) + 6.0
-    best, steps = 0.0, 0.0
-    for _ in range(repeats):
-        s = Stream(cochlea, fs, peak_db=peak, output_rate_hz=output_rate_hz, rtol=rtol, noise=noise)
+
+    def stream(tol: float) -> Stream:
+        s = Stream(cochlea, fs, peak_db=peak, output_rate_hz=output_rate_hz, rtol=tol, noise=noise)
         if generic:
             s._state["layers"] = 0
         s.process(w.samples[:n0])
+        return s
+
+    best, steps = 0.0, 0.0
+    for _ in range(repeats):
+        s = stream(rtol)
         before = s._state["steps"], s._state["samples"]
         t = time.perf_counter()
-        s.process(w.samples[n0:])
+        out = s.process(w.samples[n0:])
         best = max(best, seconds / (time.perf_counter() - t))
         steps = (s._state["steps"] - before[0]) / (s._state["step_unit"] * (s._state["samples"] - before[1]))
-    return best, steps
+    err = worst_error(out.envelope.values, stream(1e-7).process(w.samples[n0:]).envelope.values) if (
+        error and not noise) else float("nan")
+    return best, steps, err
 
 
 MEMORY = ("import numpy as np, hopfcochlea as hc; from hopfcochlea.sound.listen import Stream;"
@@ -95,9 +104,17 @@ SOUNDS = {
 SHOWN_DB = 80.0
 
 
+def worst_error(envelope: np.ndarray, reference: np.ndarray) -> float:
+    """The worst oscillator's RMS envelope error relative to its own RMS, over the oscillators within ``SHOWN_DB``
+    of the loudest (``reference``: time x oscillator, the rtol = 1e-7 run)."""
+    rms = np.sqrt(np.mean(reference**2, axis=0))
+    shown = rms >= rms.max() * 10 ** (-SHOWN_DB / 20)
+    return float((np.sqrt(np.mean((envelope - reference) ** 2, axis=0))[shown] / rms[shown]).max())
+
+
 def envelope_errors(cochlea: hc.Cochlea, rtols: tuple[float, ...]) -> list[tuple[str, float, float, float]]:
-    """(sound, rtol, worst oscillator's RMS envelope error relative to its own RMS, real-time factor) against an
-    rtol = 1e-7 run of the same integrator; the envelope at 1050 Hz."""
+    """(sound, rtol, :func:`worst_error`, real-time factor) against an rtol = 1e-7 run of the same integrator;
+    the envelope at 1050 Hz."""
     from hopfcochlea.sound.listen import peak_db
 
     def envelope(w, rtol):
@@ -110,12 +127,9 @@ def envelope_errors(cochlea: hc.Cochlea, rtols: tuple[float, ...]) -> list[tuple
     for name, make in SOUNDS.items():
         w = make()
         ref, _ = envelope(w, 1e-7)
-        rms = np.sqrt(np.mean(ref**2, axis=0))
-        shown = rms >= rms.max() * 10 ** (-SHOWN_DB / 20)
         for rtol in rtols:
             e, r = envelope(w, rtol)
-            err = np.sqrt(np.mean((e - ref) ** 2, axis=0))[shown] / rms[shown]
-            out.append((name, rtol, float(err.max()), r))
+            out.append((name, rtol, worst_error(e, ref), r))
     return out
 
 
@@ -140,29 +154,29 @@ def main() -> None:
         warnings.simplefilter("ignore")
         for n in (10, 100, 300, 1000):
             c = hc.Cochlea.paper() if n == 10 else hc.Cochlea.greenwood(n, chains=n // 10)
-            r, m = rtf(c, opts.seconds)
-            rows.append((f"N = {n}" + (" (paper chain)" if n == 10 else f" ({n // 10} interleaved chains)"), r, m))
+            r, m, e = rtf(c, opts.seconds, error=True)
+            rows.append((f"N = {n}" + (" (paper chain)" if n == 10 else f" ({n // 10} interleaved chains)"), r, m, e))
             ns.append(n)
             times.append(1.0 / r)
-        r, m = rtf(hc.Cochlea.greenwood(100), opts.seconds)
-        rows.append(("N = 100 as one chain (saturated, ~370 dB of small-signal gain)", r, m))
+        rows.append(("N = 100 as one chain (saturated, ~370 dB of small-signal gain)",
+                     *rtf(hc.Cochlea.greenwood(100), opts.seconds, error=True)))
         default = hc.Cochlea.greenwood(100, chains=10, high_hz=0.45 * FS)  # the listen default at 44.1 kHz
-        r, m = rtf(default, opts.seconds, generic=True)
-        rows.append(("N = 100 (10 chains), the generic complex-valued kernel (baseline, same run)", r, m))
-        r, m = rtf(default, opts.seconds, output_rate_hz=None)
-        rows.append(("N = 100 (10 chains), full-rate complex response (no decimation)", r, m))
+        rows.append(("N = 100 (10 chains), the generic complex-valued kernel (baseline, same run)",
+                     *rtf(default, opts.seconds, generic=True, error=True)))
+        rows.append(("N = 100 (10 chains), full-rate complex response (no decimation)",
+                     *rtf(default, opts.seconds, output_rate_hz=None, error=True)))
         for rtol in (5e-4, 1e-3, 1e-2):
-            r, m = rtf(default, opts.seconds, rtol=rtol)
-            rows.append((f"N = 100 (10 chains), rtol = {rtol:g}", r, m))
-        r, m = rtf(default, opts.seconds, noise=1e-9)
-        rows.append(("N = 100 (10 chains), noise = 1e-9 (the draws: ~1200 pairs a sample)", r, m))
+            rows.append((f"N = 100 (10 chains), rtol = {rtol:g}", *rtf(default, opts.seconds, rtol=rtol, error=True)))
+        rows.append(("N = 100 (10 chains), noise = 1e-9 (the draws: ~1200 pairs a sample; no pathwise reference)",
+                     *rtf(default, opts.seconds, noise=1e-9)))
     expo = np.polyfit(np.log(ns[1:]), np.log(times[1:]), 1)[0]
     print(f"44.1 kHz white noise at 70 dB SPL, {opts.seconds:g} s per measurement after {PRIME_S:g} s\n")
-    print("| cochlea | real-time factor | mean steps per sample | ns per channel-sample | of CARFAC's "
-          "throughput |\n|---|---|---|---|---|")
-    for (name, r, m), n in zip(rows, [*ns, 100, 100, 100, 100, 100, 100, 100], strict=True):
+    print(f"| cochlea | real-time factor | mean steps per sample | ns per channel-sample | of CARFAC's "
+          f"throughput | envelope error (within {SHOWN_DB:g} dB, against rtol = 1e-7) |\n|---|---|---|---|---|---|")
+    for (name, r, m, e), n in zip(rows, [*ns, 100, 100, 100, 100, 100, 100, 100], strict=True):
         per = 1e9 / (r * FS * n)
-        print(f"| {name} | {r:.3g}x | {m:.3g} | {per:.3g} | {CARFAC_NS_PER_CHANNEL_SAMPLE / per:.3f} |")
+        err = "-" if np.isnan(e) else f"{e:.2e}"
+        print(f"| {name} | {r:.3g}x | {m:.3g} | {per:.3g} | {CARFAC_NS_PER_CHANNEL_SAMPLE / per:.3f} | {err} |")
     print(f"\nCARFAC C++ (cited, 83 channels, one thread): {CARFAC_NS_PER_CHANNEL_SAMPLE:g} ns per channel-sample")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

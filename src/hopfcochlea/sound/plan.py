@@ -58,8 +58,9 @@ MAX_STEPS_PER_SAMPLE = 8192
 #: tone at 0.40 fs, 4.0e-4 / 6.2e-3 at 0.44 fs, 7.6e-5 / 1.8e-3 at 0.30 fs, 7.5e-5 / 2.9e-4 for an 80 dB tone at
 #: 0.45 fs, 6.6e-5 / 3.6e-4 for a 95 dB click, below 1e-4 / 1e-4 on noise, chirps and two tones; 4.8e-3 / 2.2e-2 for
 #: a 20 ms burst at 18 kHz and 90 dB (1.5e-3 / 1.2e-2 at 80 dB), at sections 77-80 dB below the loudest (within
-#: 60 dB: 7.3e-4). 5e-4 would take 1.5x fewer steps, but loud tones near Nyquist put it over 1e-3: the default
-#: stays 1e-4 (benchmarks/bench_listen.py and an independent review's 17 sounds).
+#: 60 dB: 7.3e-4), made by the plan switching step counts while the burst sounds (docs/numerics.md Sec. 4.7).
+#: 5e-4 would take 1.5x fewer steps, but loud tones near Nyquist put it over 1e-3: the default stays 1e-4
+#: (benchmarks/bench_listen.py and an independent review's 17 sounds).
 SOUND_RTOL = 1e-4
 
 
