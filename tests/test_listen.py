@@ -45,6 +45,23 @@ def _feed(stream: Stream, samples: np.ndarray, sizes) -> list:
     return parts + [stream.finish()]
 
 
+def _round_off(stream: Stream) -> float:
+    """Relative round-off of ``stream``'s lanes: a chunk boundary changes the analytic filter's sums in their last
+    bits, which float32 lanes (``solvers.wavefront.SINGLE_RTOL``) carry as ~1e-7 of the largest response."""
+    single = stream._state["layers"] and stream._state["lanes"].dtype == np.float32
+    return 1e-6 if single else 1e-12
+
+
+def _full(c: Cochlea, w: Waveform, generic: bool) -> np.ndarray:
+    """The one-shot full-rate response of ``run``'s stream, through the generic kernel if ``generic``."""
+    from hopfcochlea.sound.listen import peak_db
+
+    stream = Stream(c, w.sample_rate_hz, peak_db=peak_db(w))
+    if generic:
+        stream._state["layers"] = 0
+    return np.concatenate([stream.process(w.samples).response.values, stream.finish().response.values])
+
+
 def test_any_chunking_equals_the_one_shot_run():
     c = Cochlea.greenwood(8, 200.0, 5000.0, chains=2)
     w = Waveform.tone(1000.0, 60.0, 0.05, FS) + Waveform.noise(40.0, 0.05, FS, seed=1)
@@ -54,26 +71,33 @@ def test_any_chunking_equals_the_one_shot_run():
     stream = Stream(c, FS, peak_db=peak_db(w))  # what run() declares
     parts = _feed(stream, w.samples, [1, 1, 2, *np.random.default_rng(0).integers(1, 200, 400)])
     z = np.concatenate([p.response.values for p in parts])
-    np.testing.assert_allclose(z, one.response.values, rtol=1e-12, atol=1e-12 * np.abs(one.response.values).max())
+    tol = _round_off(stream)
+    np.testing.assert_allclose(z, one.response.values, rtol=tol, atol=tol * np.abs(one.response.values).max())
     t = np.concatenate([p.time_s.values for p in parts])
     np.testing.assert_array_equal(t, one.time_s.values)
 
 
-def test_the_layered_kernel_is_the_generic_one():
-    """Interleaved chains go through ``solvers.layered`` (vectorised over each layer); at one rate for every layer
-    the generic complex-valued kernel of ``solvers.chain`` gives the same numbers, step for step."""
+@pytest.mark.parametrize(("rtol", "atol"), [(5e-5, 1e-12), (1e-4, 1e-6)], ids=["float64", "float32"])
+def test_the_layered_kernel_is_the_generic_one(rtol, atol):
+    """Interleaved chains go through ``solvers.wavefront`` (vectorised over the layers); at one rate for every
+    layer the generic complex-valued kernel of ``solvers.chain`` (double precision) takes the same steps and gives
+    the same numbers: to round-off where the lanes are float64 (rtol below ``SINGLE_RTOL``), to single precision's
+    rounding where they are float32 (8e-8 of the largest measured)."""
+    from hopfcochlea.solvers.wavefront import SINGLE_RTOL
     from hopfcochlea.sound.listen import peak_db
 
     c = Cochlea.greenwood(22, 100.0, 7000.0, chains=4)  # a partial last layer
     w = Waveform.noise(75.0, 0.08, FS, seed=3) + Waveform.click(90.0, 0.08, FS, delay_s=0.03)
-    fast = Stream(c, FS, peak_db=peak_db(w))
-    slow = Stream(c, FS, peak_db=peak_db(w))
+    fast = Stream(c, FS, peak_db=peak_db(w), rtol=rtol)
+    slow = Stream(c, FS, peak_db=peak_db(w), rtol=rtol)
     assert fast._state["layers"] == 4 and not fast._state["multirate"]
     slow._state["layers"] = 0
-    a = np.concatenate([fast.process(w.samples).response.values, fast.finish().response.values])
+    out = fast.process(w.samples)
+    assert out.attrs["arithmetic"].startswith("float32" if rtol >= SINGLE_RTOL else "float64")
+    a = np.concatenate([out.response.values, fast.finish().response.values])
     b = np.concatenate([slow.process(w.samples).response.values, slow.finish().response.values])
     assert fast.steps_per_sample == slow.steps_per_sample > 1
-    np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(b).max())
+    np.testing.assert_allclose(a, b, rtol=0, atol=atol * np.abs(b).max())
 
 
 def test_two_tones_from_a_wav_file_match_the_steady_state(tmp_path):
@@ -141,7 +165,7 @@ def test_a_round_output_rate_that_does_not_divide_the_sample_rate(generic):
     fs = 44100.0
     c = Cochlea.greenwood(8, 200.0, 8000.0, chains=2)
     w = Waveform.tone(1733.0, 65.0, 0.03, fs) + Waveform.noise(40.0, 0.03, fs, seed=5)
-    z = run(c, w).response.values
+    z = _full(c, w, generic)
     edges = np.array([b * 441 // 10 for b in range(z.shape[0] * 10 // 441 + 1)])
     blocks = np.array([np.sqrt(np.mean(np.abs(z[a:b]) ** 2, axis=0)) for a, b in zip(edges[:-1], edges[1:],
                                                                                     strict=True)])
@@ -152,7 +176,8 @@ def test_a_round_output_rate_that_does_not_divide_the_sample_rate(generic):
             stream._state["layers"] = 0
         parts = _feed(stream, w.samples, sizes)
         env = np.concatenate([p.envelope.values for p in parts])
-        np.testing.assert_allclose(env, blocks[: env.shape[0]], rtol=1e-12)
+        tol = _round_off(stream)
+        np.testing.assert_allclose(env, blocks[: env.shape[0]], rtol=tol, atol=tol * blocks.max())
         assert env.shape[0] >= blocks.shape[0] - 1
         t = np.concatenate([p.time_s.values for p in parts])
         np.testing.assert_allclose(t, 0.5 * (edges[:-1] + edges[1:] - 1)[: t.size] / fs, rtol=1e-12)
@@ -171,7 +196,8 @@ def test_decimation_in_the_kernel_in_any_chunking(generic):
     full = run(c, w)
     d = 16
     nb = full.sizes["time"] // d
-    blocks = np.sqrt((np.abs(full.response.values[: nb * d]) ** 2).reshape(nb, d, c.n).mean(axis=1))
+    z = _full(c, w, generic)
+    blocks = np.sqrt((np.abs(z[: nb * d]) ** 2).reshape(nb, d, c.n).mean(axis=1))
     for sizes in ([w.n_samples], [1, 0, 1, 2, 3, *np.random.default_rng(3).integers(0, 90, 300)]):
         stream = Stream(c, FS, peak_db=peak_db(w), output_rate_hz=FS / d)
         if generic:
@@ -179,7 +205,8 @@ def test_decimation_in_the_kernel_in_any_chunking(generic):
         parts = _feed(stream, w.samples, sizes)
         assert all(p.envelope.dtype == np.float64 for p in parts)  # an empty chunk too
         env = np.concatenate([p.envelope.values for p in parts])
-        np.testing.assert_allclose(env, blocks, rtol=1e-12)
+        tol = _round_off(stream)
+        np.testing.assert_allclose(env, blocks, rtol=tol, atol=tol * blocks.max())
         t = np.concatenate([p.time_s.values for p in parts])
         np.testing.assert_allclose(t, full.time_s.values[: nb * d].reshape(nb, d).mean(axis=1), rtol=1e-12)
 
@@ -269,10 +296,13 @@ def test_the_shift_factor_is_numpy_exp():
     assert exp_decay(100.0) == exp_decay(4.0)  # bounded beyond its range, never growing
 
 
-def test_slower_apical_layers_keep_the_exact_cascade():
+@pytest.mark.parametrize("rtol", [1e-4, 5e-5], ids=["float32", "float64"])
+def test_slower_apical_layers_keep_the_exact_cascade(rtol):
     """A loud tone through 4 interleaved chains at 44.1 kHz: the basal layers' nonlinear rates need more steps than
     the apical ones, so the layers from some b on take half the steps (``layered._plan``), fewer in all than one
-    rate for every layer, and every oscillator still settles at the exact single-tone response (1e-4)."""
+    rate for every layer, and every oscillator still settles at the exact single-tone response (1e-4). Float32
+    lanes hold that down to 100 dB below the loudest; the apex, 120 dB down (7.6e-7 of it), sits at their
+    rounding noise, amplified by the apical places' gain (2.3e-3 measured; 1e-2 asserted)."""
     fs = 44100.0
     c = Cochlea.greenwood(40, 100.0, 16000.0, chains=4)
     f = float(c.cf_hz[9])
@@ -280,14 +310,19 @@ def test_slower_apical_layers_keep_the_exact_cascade():
     from hopfcochlea.sound.listen import peak_db
 
     steps = {}
+    exact = single_tone_response(c, freq_hz=f, level_db=85.0).amplitude.values
+    deep = exact < 1e-5 * exact.max()
     for multirate in (True, False):
-        s = Stream(c, fs, peak_db=peak_db(w))
+        s = Stream(c, fs, peak_db=peak_db(w), rtol=rtol)
         s._state["multirate"] = multirate
         parts = [s.process(w.samples), s.finish()]
         env = np.concatenate([p.envelope.values for p in parts])
         settled = env[-int(0.3 * fs) : -int(0.2 * fs)].mean(axis=0)  # before the Hilbert filter meets the end
-        exact = single_tone_response(c, freq_hz=f, level_db=85.0).amplitude.values
-        np.testing.assert_allclose(settled, exact, rtol=1e-4)
+        single = parts[0].attrs["arithmetic"].startswith("float32")
+        assert single == (rtol >= 1e-4) and deep.any()
+        shown = ~deep if single else np.ones(c.n, bool)
+        np.testing.assert_allclose(settled[shown], exact[shown], rtol=1e-4)
+        np.testing.assert_allclose(settled, exact, rtol=1e-2)
         steps[multirate] = s.steps_per_sample
     assert steps[True] < 0.9 * steps[False]
 
@@ -335,7 +370,7 @@ def test_any_chunking_equals_the_one_shot_run_with_slower_layers():
         out.append((np.concatenate([p.response.values for p in parts]), s.steps_per_sample))
     (one, steps_one), (chunked, steps_chunked) = out
     assert steps_one == steps_chunked and steps_one % 1 != 0  # the same plan, with slower layers in it
-    np.testing.assert_allclose(chunked, one, rtol=0, atol=1e-12 * np.abs(one).max())
+    np.testing.assert_allclose(chunked, one, rtol=0, atol=_round_off(s) * np.abs(one).max())
 
 
 def test_a_looser_rtol_takes_longer_steps_and_stays_within_it():

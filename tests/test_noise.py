@@ -81,14 +81,21 @@ def test_phase_diffusion_of_a_noisy_emission():
     assert np.mean(np.abs(z) ** 2) == pytest.approx(_exact_mean(mu, D, lambda x: x), rel=0.01)
 
 
-def test_noise_in_any_chunking_and_either_kernel():
+@pytest.mark.parametrize("rtol", [1e-4, 5e-5], ids=["float32 lanes", "float64 lanes"])
+def test_noise_in_any_chunking_and_either_kernel(rtol):
+    """The same seed, the same noise: in any chunking (to the lanes' round-off: a chunk boundary changes the
+    analytic filter's sums in their last bits, which float32 lanes carry as ~1e-7 of the largest response), and
+    through the generic kernel (double precision; its draws bit for bit, so the two differ by the lanes'
+    rounding only). The sections self-oscillate (mu > 0), so such a difference stays in their phase instead of
+    decaying: 2.7e-6 of the largest after 0.2 s at float32 measured, 1e-5 asserted."""
     c = hc.Cochlea.greenwood(12, 200.0, 1500.0, chains=3, mu=0.01)
     x = hc.Waveform.tone(700.0, 30.0, 0.2, FS).samples
-    one = Stream(c, FS, noise=1e-8, seed=7)
+    one = Stream(c, FS, noise=1e-8, seed=7, rtol=rtol)
     ref = np.concatenate([one.process(x).response.values, one.finish().response.values])
+    tol = 1e-5 if rtol >= 1e-4 else 1e-12
     rng = np.random.default_rng(0)
     for generic in (False, True):
-        s = Stream(c, FS, noise=1e-8, seed=7)
+        s = Stream(c, FS, noise=1e-8, seed=7, rtol=rtol)
         if generic:
             s._state["layers"] = 0
         parts, at = [], 0
@@ -97,7 +104,7 @@ def test_noise_in_any_chunking_and_either_kernel():
             parts.append(s.process(x[at : at + k]).response.values)
             at += k
         parts.append(s.finish().response.values)
-        np.testing.assert_allclose(np.concatenate(parts), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+        np.testing.assert_allclose(np.concatenate(parts), ref, rtol=0, atol=tol * np.abs(ref).max())
     other = Stream(c, FS, noise=1e-8, seed=8)
     z8 = np.concatenate([other.process(x).response.values, other.finish().response.values])
     assert z8.shape == ref.shape and not np.allclose(z8, ref)  # another seed, other noise

@@ -27,6 +27,8 @@ from .layered import (
     R6,
     R7,
     R10,
+    R11,
+    R12,
     ROWS,
     _factors,
     _finite_lanes,
@@ -38,6 +40,19 @@ from .layered import (
 )
 from .noise import mix, normal_pair, sample_key
 
+#: The tightest tolerance at which the lanes compute in single precision (16 lanes a vector instead of 8), with
+#: the state's update compensated (:func:`_wave_step`); below it they compute in double precision. On the ``listen``
+#: default's test sounds at rtol = 1e-4 the worst envelope errors are float64's within 10 % (2.0e-6 / 2.0e-6 on
+#: pink noise with a tone, 8.2e-5 / 7.5e-5 at 0.45 fs, 6.6e-5 / 6.6e-5 on a 95 dB click, 9.3e-6 / 1.1e-5 on two
+#: tones, 3.0e-4 / 3.0e-4 at 0.44 fs, 4.8e-3 / 4.8e-3 on the 18 kHz burst); at 1e-6 single precision stops
+#: following the tolerance (3.2e-5 at 0.45 fs, 4.8e-4 on the burst), hence double precision below 1e-4.
+SINGLE_RTOL = 1e-4
+
+
+def lane_type(rtol: float) -> type:
+    """The lanes' floating-point type at ``rtol`` (:data:`SINGLE_RTOL`)."""
+    return np.float32 if rtol >= SINGLE_RTOL else np.float64
+
 
 def wavefront_fits(n: int, k: int) -> bool:
     """Whether ``n`` oscillators in layers of ``k`` (and the input's slot) fit the rows; else ``Stream`` takes the
@@ -46,13 +61,18 @@ def wavefront_fits(n: int, k: int) -> bool:
 
 
 @njit(cache=True, nogil=True, fastmath={"contract"})
-def _wave_step(S, G, Xin, Xout, lo, n, KP, h):
+def _wave_step(S, G, Xin, Xout, lo, n, KP, hh, h, h6, one):
     """One Lawson RK4 step (``time_domain.lawson_rk4``, in real arithmetic, the shift in row 10) of the lanes
     ``lo .. lo + n`` of ``S``, lane j driven by ``G[j]`` times the stage states at ``Xin[j]`` (rows of 8: Re, Im of
     stages 1-4; lane j - KP's, or the input for the first layer), its own stage states written to
-    ``Xout[j + KP]`` (the drive of lane j + KP in the next pass)."""
-    hh = 0.5 * h
-    h6 = h / 6.0
+    ``Xout[j + KP]`` (the drive of lane j + KP in the next pass). ``hh, h, h6, one``: h / 2, h, h / 6 and 1 in
+    ``S``'s type, so that nothing in the loop widens it.
+
+    The state's update is ``u + delta``, ``delta = d u + h / 6 (...)`` with ``d = E^2 - 1`` (rows 5, 6), summed
+    with a compensation (Kahan's; rows 11, 12): in single precision a slow section's state changes by ~1e-3 of
+    itself a step and would round the same way step after step (a 110 Hz section keeps ~18 000 steps of memory),
+    and a rounded ``E^2`` would bias its damping; so written, float32 lanes give float64's envelope errors at the
+    default tolerance (docs/numerics.md Sec. 4.7)."""
     for i in range(n):
         j = np.uint64(lo) + np.uint64(i)
         c = j
@@ -60,7 +80,7 @@ def _wave_step(S, G, Xin, Xout, lo, n, KP, h):
         g = G[j]
         wj = S[j + R2]
         a, b = S[j], S[j + R1]
-        er, ei, e2r, e2i = S[j + R3], S[j + R4], S[j + R5], S[j + R6]
+        er, ei, dr, di = S[j + R3], S[j + R4], S[j + R5], S[j + R6]
         sh = S[j + R10]
         nn = a * a + b * b - sh
         k1r = wj * (g * Xin[c] - nn * a)
@@ -75,15 +95,20 @@ def _wave_step(S, G, Xin, Xout, lo, n, KP, h):
         nn = s3r * s3r + s3i * s3i - sh
         k3r = wj * (g * Xin[c + R4] - nn * s3r)
         k3i = wj * (g * Xin[c + R5] - nn * s3i)
-        e2ur, e2ui = e2r * a - e2i * b, e2r * b + e2i * a
-        s4r = e2ur + h * (er * k3r - ei * k3i)
-        s4i = e2ui + h * (er * k3i + ei * k3r)
+        dur, dui = dr * a - di * b, dr * b + di * a  # (E^2 - 1) u
+        s4r = (a + dur) + h * (er * k3r - ei * k3i)
+        s4i = (b + dui) + h * (er * k3i + ei * k3r)
         nn = s4r * s4r + s4i * s4i - sh
         k4r = wj * (g * Xin[c + R6] - nn * s4r)
         k4i = wj * (g * Xin[c + R7] - nn * s4i)
         mr, mi = k2r + k3r, k2i + k3i
-        S[j] = e2ur + h6 * ((e2r * k1r - e2i * k1i) + 2.0 * (er * mr - ei * mi) + k4r)
-        S[j + R1] = e2ui + h6 * ((e2r * k1i + e2i * k1r) + 2.0 * (er * mi + ei * mr) + k4i)
+        pr, pi = er * mr - ei * mi, er * mi + ei * mr
+        e2r = dr + one
+        yr = dur + h6 * ((e2r * k1r - di * k1i) + (pr + pr) + k4r) - S[j + R11]
+        yi = dui + h6 * ((e2r * k1i + di * k1r) + (pi + pi) + k4i) - S[j + R12]
+        ur, ui = a + yr, b + yi
+        S[j + R11], S[j + R12] = (ur - a) - yr, (ui - b) - yi
+        S[j], S[j + R1] = ur, ui
         Xout[o], Xout[o + R1], Xout[o + R2], Xout[o + R3] = a, b, s2r, s2i
         Xout[o + R4], Xout[o + R5], Xout[o + R6], Xout[o + R7] = s3r, s3i, s4r, s4i
 
@@ -128,16 +153,21 @@ def _draw(Z, n, base, s_of, j_of):
 @njit(cache=True, nogil=True, error_model="numpy")
 def _kick(S, lo, hi, sig, Z, at, n):
     """A pass's noise added to its lanes ``lo .. hi``: lane j gets ``sig[j] (n1 + i n2)``, its draws at ``at``
-    on (contiguous: :func:`_pass_order`). No branch: idle lanes have ``sig = 0``."""
+    on (contiguous: :func:`_pass_order`), summed with the state's compensation (:func:`_wave_step`). No branch:
+    idle lanes have ``sig = 0``."""
     for t in range(hi - lo):
-        j = lo + t
-        S[j] += sig[j] * Z[at + t]
-        S[j + R1] += sig[j] * Z[n + at + t]
+        j = np.uint64(lo + t)
+        yr = sig[j] * Z[at + t] - S[j + R11]
+        yi = sig[j] * Z[n + at + t] - S[j + R12]
+        a, b = S[j], S[j + R1]
+        ur, ui = a + yr, b + yi
+        S[j + R11], S[j + R12] = (ur - a) - yr, (ui - b) - yi
+        S[j], S[j + R1] = ur, ui
 
 
 @njit(cache=True, nogil=True)
 def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_levels, fs, c_h, detune, out, used,
-                        lengths, skip, power, acc, tally, sigma, seed, g0, multirate):
+                        lengths, skip, power, acc, tally, sigma, seed, g0, multirate, comp, proto):
     """``chain.integrate_sampled`` (same arguments, and ``K``: oscillator j driven by j - K, the first K by the
     input) for K interleaved chains, the layers of each sample swept as a wavefront (module docstring); at one
     rate it gives ``chain.integrate_sampled``'s steps and numbers to round-off (tested). With ``multirate`` the
@@ -146,29 +176,35 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
     the others over m / 2 steps of 2h, the first of them driven at its stages t, t + h, t + h, t + 2h by those
     states (the chain is feed-forward, so their input is a known function of time, sampled to 4th order); a slower
     layer's step k takes the noise of the fine step 2k + 1. ``used[r]`` counts half steps summed over the layers,
-    ``2 b m + (L - b) m``, so that the sum over any chunking is exact."""
+    ``2 b m + (L - b) m``, so that the sum over any chunking is exact. The lanes compute in ``proto``'s type
+    (float32 or float64, :data:`SINGLE_RTOL`); ``comp`` (2N: Re, Im) carries the state's compensation
+    (:func:`_wave_step`) from call to call, as ``u`` carries the state, so that any chunking gives the same bits."""
     N = cf.size
     L = (N + K - 1) // K
     NP = L * K  # lane j is oscillator j (no padding: a pass's loop runs over all its layers); the rest idle
     if NP + K > LANES:  # the rows would overlap (numba does not check bounds)
         raise ValueError("integrate_wavefront: more lanes than LANES; use chain.integrate_sampled")
     noisy = sigma.size > 0
-    lsig = _lane_noise(NP, sigma)
-    S = np.empty(ROWS * LANES)
-    for row in range(ROWS):  # idle lanes: state 0, w = 0, E = E2 = 1, mu = detune = shift = 0 (rate 0)
-        S[row * LANES : row * LANES + NP] = 1.0 if row in (3, 5) else 0.0
-    G = np.full(NP, kappa)  # the drive's factor: 1 for the first layer (the input), kappa after
+    lsig = _lane_noise(NP, sigma).astype(proto.dtype)
+    S = np.empty(ROWS * LANES, proto.dtype)
+    for row in range(ROWS):  # idle lanes: state 0, w = 0, E = 1, d = 0, mu = detune = shift = 0 (rate 0)
+        S[row * LANES : row * LANES + NP] = 1.0 if row == 3 else 0.0
+    G = np.full(NP, kappa).astype(proto.dtype)  # the drive's factor: 1 for the first layer (the input), kappa after
     G[:K] = 1.0
     for j in range(N):
         S[j], S[LANES + j], S[2 * LANES + j] = u[j].real, u[j].imag, cf[j]
         S[7 * LANES + j], S[8 * LANES + j] = mu[j], detune[j]
+        S[11 * LANES + j], S[12 * LANES + j] = comp[j], comp[N + j]
+    hv = np.empty(4, proto.dtype)  # h / 2, h, h / 6, 1 of the sample's fine steps, in the lanes' type
+    hv2 = np.empty(4, proto.dtype)  # and of its slower layers' steps of 2h
+    hv[3], hv2[3] = 1.0, 1.0
     EL = np.zeros((E_levels.shape[0], 2, NP))
     EL[:, 0, :] = 1.0
     EL[:, 0, :N] = E_levels.real
     EL[:, 1, :N] = E_levels.imag
     # two sets of 8 rows of stage states, swapped every pass: lane j's drive at index j (the input at 0 .. K)
-    Xa = np.zeros(8 * LANES)
-    Xb = np.zeros(8 * LANES)
+    Xa = np.zeros(8 * LANES, proto.dtype)
+    Xb = np.zeros(8 * LANES, proto.dtype)
     slot = np.arange(N)  # acc in oscillator order, which is lane order
     half = half_levels(counts)
     need, lo_need = np.zeros(L), np.zeros(L + 1)
@@ -179,16 +215,17 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
     bad = -1
     # a sample's draws in the passes' order (:func:`_pass_order`, rebuilt when the plan's m or b changes)
     m_drawn, b_drawn, n_draw = -1, -1, 0
-    Z = np.empty(0)
+    Z = np.empty(0, proto.dtype)
     s_of, j_of, off = np.empty(0, np.uint64), np.empty(0, np.uint64), np.empty(0, np.int64)
     for r in range(abuf.size - n_taps + 1):
         if lengths.size == 0:
             for j in range(N):
                 out[r, j] = complex(S[j], S[LANES + j])
         elif r >= skip:
-            for i in range(N):
+            for i in range(N):  # |z|^2 in double precision, as from the full-rate response
                 y = np.uint64(i)
-                acc[i] += S[y] * S[y] + S[y + R1] * S[y + R1]
+                re, im = np.float64(S[y]), np.float64(S[y + R1])
+                acc[i] += re * re + im * im
             end_of_sample(acc, slot, tally, power, lengths)
         centre = abs(abuf[r + half_taps - 1])
         _rate(S, K, NP, centre * centre, kappa * kappa)
@@ -204,6 +241,8 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
             level, b = step_level(top, fs, c_h, counts), L
         m = counts[level]
         h = 1.0 / (m * fs)
+        hv[0], hv[1], hv[2] = 0.5 * h, h, h / 6.0
+        hv2[0], hv2[1], hv2[2] = h, 2.0 * h, h / 3.0
         interpolate(2 * m, abuf[r : r + n_taps], weights[level], Fr, Fi)
         _factors(S, EL[level, 0], EL[level, 1], 0, b * K, 0.5 * h)
         if b < L:
@@ -218,7 +257,7 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
                 s_of, j_of, off = _pass_order(m, b, L, K)
                 n_draw = s_of.size
                 if 2 * n_draw > Z.size:
-                    Z = np.empty(2 * n_draw)
+                    Z = np.empty(2 * n_draw, proto.dtype)
             _draw(Z, n_draw, base, s_of, j_of)
         for p in range(m + b - 1):
             if p < m:  # the first layer's drive: the input at the four stages of step p
@@ -232,7 +271,7 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
                     Xin[4 * LANES + c], Xin[5 * LANES + c], Xin[6 * LANES + c], Xin[7 * LANES + c] = fbr, fbi, fcr, fci
             first = max(0, p - m + 1)
             last = min(b - 1, p)
-            _wave_step(S, G, Xin, Xout, first * K, (last - first + 1) * K, K, h)
+            _wave_step(S, G, Xin, Xout, first * K, (last - first + 1) * K, K, hv[0], hv[1], hv[2], hv[3])
             if noisy:
                 _kick(S, first * K, (last + 1) * K, lsig[level], Z, off[p], n_draw)
             if b < L and last == b - 1:  # layer b - 1 ended its step p - (b - 1), noise included
@@ -251,7 +290,7 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
                     Xin[6 * LANES + o + c], Xin[7 * LANES + o + c] = edge[2 * q + 2, c], edge[2 * q + 2, K + c]
             first = b + max(0, q - M + 1)
             last = min(L - 1, b + q)
-            _wave_step(S, G, Xin, Xout, first * K, (last - first + 1) * K, K, 2.0 * h)
+            _wave_step(S, G, Xin, Xout, first * K, (last - first + 1) * K, K, hv2[0], hv2[1], hv2[2], hv2[3])
             if noisy:
                 _kick(S, first * K, (last + 1) * K, lsig[half[level]], Z, off[m + b - 1 + q], n_draw)
             Xin, Xout = Xout, Xin
@@ -261,9 +300,10 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
         used[r] = 2 * b * m + (L - b) * m
     for j in range(N):
         u[j] = complex(S[j], S[LANES + j])
+        comp[j], comp[N + j] = S[11 * LANES + j], S[12 * LANES + j]
     return bad
 
 
 
 
-__all__ = ["integrate_wavefront", "wavefront_fits"]
+__all__ = ["SINGLE_RTOL", "integrate_wavefront", "lane_type", "wavefront_fits"]

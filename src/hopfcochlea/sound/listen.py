@@ -40,7 +40,7 @@ from ..model import Cochlea
 from ..solvers.chain import integrate_sampled
 from ..solvers.layered import MULTIRATE_LANES, layer_width
 from ..solvers.noise import noise_scales
-from ..solvers.wavefront import integrate_wavefront, wavefront_fits
+from ..solvers.wavefront import integrate_wavefront, lane_type, wavefront_fits
 from ..units import AMPLITUDE_UNITS, HZ, RAD_S, db_spl_to_amplitude
 from .analytic import INTERP_HALF, AnalyticFilter, analytic_peak, check_low_hz, default_low_hz, interpolator
 from .plan import (
@@ -142,6 +142,7 @@ class Stream:
             multirate=layers >= MULTIRATE_LANES, step_unit=1, intensity=intensity, sigma=sigma,
             c_h=sound_step_constant(self.rtol), steps=0, samples=0, peak=peak, grid=grid,
             a_hist=np.zeros(2 * INTERP_HALF - 1, complex), u=np.zeros(self.cochlea.n, complex),
+            comp=np.zeros(2 * self.cochlea.n), lanes=np.empty(0, lane_type(self.rtol)),
             emitted=-(D + INTERP_HALF), acc=np.zeros(self.cochlea.n), in_block=0, n_blocks=0, done=False)
 
     @property
@@ -241,7 +242,7 @@ class Stream:
                 # steps summed over the layers in half steps (integers: the same sum in any chunking)
                 st["step_unit"] = 2 * -(-c.n // st["layers"])
                 bad = integrate_wavefront(st["u"], st["layers"], c.cf_rad_s, c.mu, c.coupling, *args,
-                                          st["multirate"])
+                                          st["multirate"], st["comp"], st["lanes"])
             else:
                 bad = integrate_sampled(st["u"], c.cf_rad_s, c.mu, c.coupling, c.feeds, *args)
             st["steps"] += int(used.sum())
@@ -288,7 +289,9 @@ class Stream:
                                                           "compensated)"}), **coords})
         ds.attrs.update(c.attrs(), sample_rate_hz=fs, input=self.input, max_steps_per_sample=st["m"],
                         delay_samples=self.delay_samples, low_hz=self.low_hz, peak_db=self.peak_db,
-                        frequency_units=f"{HZ}, {RAD_S}")
+                        frequency_units=f"{HZ}, {RAD_S}", rtol=self.rtol,
+                        arithmetic="float32 lanes, compensated state update (docs/numerics.md Sec. 4.7)"
+                        if st["layers"] and st["lanes"].dtype == np.float32 else "float64")
         if st["sigma"].size:
             D = st["intensity"]
             ds.attrs.update(noise=D if np.ptp(D) else float(D[0]), seed=int(self.seed),
