@@ -482,3 +482,24 @@ def test_the_default_tolerance_keeps_the_listen_envelope_within_1e_3():
         shown = rms >= rms.max() * 1e-4
         err = np.sqrt(np.mean((env[None] - env[1e-7]) ** 2, axis=0))[shown] / rms[shown]
         assert err.max() <= 1e-3
+
+
+def test_float32_lanes_round_like_float64_ones():
+    """The ``listen`` default's 100 channels under two tones (2000/2400 Hz at 70/80 dB; a sound whose apical
+    envelopes float32 lanes without the compensated update missed by 1e-3): float32 lanes take float64's plan and
+    stay within 2e-5 of its envelope at every oscillator (5.9e-6 measured at the apex; 7.5e-5 with the update's
+    compensation removed; with E^2 rounded as well, the apex was 1.0e-3 off an rtol = 1e-7 run)."""
+    from hopfcochlea.sound.listen import peak_db
+
+    fs = 44100.0
+    c = Cochlea.greenwood(100, 100.0, 0.45 * fs, chains=10)
+    w = Waveform.tones([2000.0, 2400.0], [70.0, 80.0], 0.3, fs)
+    envs, steps = [], []
+    for lanes in (np.float32, np.float64):
+        s = Stream(c, fs, peak_db=peak_db(w), output_rate_hz=1050.0)
+        s._state["lanes"] = np.empty(0, lanes)
+        envs.append(np.concatenate([s.process(w.samples).envelope.values, s.finish().envelope.values]))
+        steps.append(s.steps_per_sample)
+    assert steps[0] == steps[1]
+    rms = np.sqrt(np.mean(envs[1] ** 2, axis=0))
+    assert np.all(np.sqrt(np.mean((envs[0] - envs[1]) ** 2, axis=0)) <= 2e-5 * rms)
