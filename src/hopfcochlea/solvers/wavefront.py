@@ -9,6 +9,9 @@ needs no padding (its K lanes are followed directly by the next layer's), and th
 m + L - 1 times a sample instead of m L. It replaced a kernel that looped over one padded layer at a time and
 gave the same numbers to the last bit (tested with and without noise, at one rate and with slower layers, before
 that kernel was removed): the ``listen`` default ran 1.43-1.80x faster, one chain of 100 sections 2.4x.
+
+From rtol = 1e-4 up the lanes are float32 (:data:`SINGLE_RTOL`), 16 to a vector, with the state's update
+compensated (:func:`_wave_step`): float64's envelope errors on the test sounds, 1.47-1.64x its speed.
 """
 
 from __future__ import annotations

@@ -16,8 +16,11 @@ model and the input, not by the sample rate: each sample takes ``m = 1, 2, 3, ..
 a CF plus the nonlinear rate ``w_j (|mu_j| + max(s_j, 3 X_j - s_j))``, X_j the larger of ``|u_j|^2`` and
 ``|F_j|^(2/3)``; at most the bound for the declared peak level (``|u_j|^3 <= |F_j|`` along the chain). Layers of
 at least 64 chains may give their apical layers half the steps of the basal ones (docs/numerics.md Sec. 4.7).
+From rtol = 1e-4 up (the default) the interleaved chains' lanes compute in float32 with a compensated state
+update, which keeps float64's envelope errors on the test sounds; below it in float64 (``attrs["arithmetic"]``).
 ``Stream.process`` carries every state (filter histories, interpolator, integrator, decimation), so any chunking
-equals the one-shot run to round-off, and memory does not grow with the length of the sound.
+equals the one-shot run to round-off (float32's, ~1e-7 of the largest response, in float32 lanes), and memory
+does not grow with the length of the sound.
 
 Unlike ``steady_state``, mu > 0 is allowed: the time course is well defined, and self-oscillation is a real
 phenomenon (spontaneous otoacoustic emissions). CFs above the input's Nyquist frequency are allowed and reported.
@@ -68,7 +71,10 @@ class Stream:
     ``fs / output_rate_hz = p / d`` (frame b holds samples ``b p // d`` to ``(b + 1) p // d``: 44 or 45 samples
     for 1 kHz at 44.1 kHz). ``noise`` (D, a scalar or one per oscillator) and ``seed``: complex white noise in each
     section's forcing (:func:`run`); the same seed gives the same noise in any chunking. ``rtol``: 1e-4 unless
-    told (``plan.SOUND_RTOL``: the envelope errors measured at it, and at looser ones, are listed there).
+    told (``plan.SOUND_RTOL``: the envelope errors measured at it, and at looser ones, are listed there); from 1e-4
+    up interleaved chains compute in float32 (``solvers.wavefront.SINGLE_RTOL``), whose rounding shows only in
+    responses ~100 dB or more below the loudest, and at the apex of a saturated chain much deeper than the
+    ear's (docs/numerics.md Sec. 4.7): give a smaller rtol (float64) there.
     """
 
     cochlea: Cochlea
