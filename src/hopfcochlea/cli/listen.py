@@ -51,6 +51,23 @@ def _default_high_hz(path: Path) -> float:
         return HIGHEST_CF_HZ
 
 
+#: The lowest CF unless told (Hz), raised to the analytic filter's lower edge where that lies higher.
+LOWEST_CF_HZ = 20.0
+
+
+def _default_low_hz(path: Path) -> float:
+    """``LOWEST_CF_HZ``, or the analytic filter's default lower edge for the file's rate where that is higher
+    (fs / 2000: 22.05 Hz at 44.1 kHz), so that the default cochlea has no CF the filter removes."""
+    import soundfile as sf
+
+    from ..sound.analytic import default_low_hz
+
+    try:
+        return max(LOWEST_CF_HZ, default_low_hz(float(sf.info(str(path)).samplerate)))
+    except Exception:
+        return LOWEST_CF_HZ
+
+
 #: The envelope's default rate: a cochleagram's (1 ms frames), or the file's sample rate if that is lower.
 OUTPUT_RATE_HZ = 1000.0
 
@@ -66,7 +83,7 @@ def _default_output_rate(path: Path) -> float | None:
 
 
 def _cochlea(cf_map: CfMap, n: int | None, low_hz: float | None, high_hz: float | None, chains: int | None,
-             mu: float | None, default_high_hz: float = HIGHEST_CF_HZ):
+             mu: float | None, default_high_hz: float = HIGHEST_CF_HZ, default_low_hz: float = LOWEST_CF_HZ):
     import numpy as np
 
     from ..model import Cochlea, interleaved
@@ -79,7 +96,7 @@ def _cochlea(cf_map: CfMap, n: int | None, low_hz: float | None, high_hz: float 
                              "leave it out or choose --cf-map greenwood|geometric")
         return Cochlea.paper()
     n = 100 if n is None else n
-    low_hz = 20.0 if low_hz is None else low_hz
+    low_hz = default_low_hz if low_hz is None else low_hz
     high_hz = default_high_hz if high_hz is None else high_hz
     chains = 10 if chains is None else chains
     mu = -0.05 if mu is None else mu
@@ -106,7 +123,8 @@ def listen(
     n: Annotated[int | None, typer.Option("--n", help="number of oscillators [default: 100]")] = None,
     cf_map: Annotated[CfMap, typer.Option("--cf-map", case_sensitive=False, help="CF map (paper: the paper's "
                                           "chain, which the options below do not change)")] = CfMap.greenwood,
-    low_hz: Annotated[float | None, typer.Option("--low-hz", help="lowest CF, Hz [default: 20]")] = None,
+    low_hz: Annotated[float | None, typer.Option("--low-hz", help="lowest CF, Hz [default: 20, or the analytic "
+                                                 "filter's edge fs / 2000 where higher: 22.05 at 44.1 kHz]")] = None,
     high_hz: Annotated[float | None, typer.Option("--high-hz", help="highest CF, Hz [default: 20000, or 0.45 of "
                                                   "the file's sample rate if lower]")] = None,
     chains: Annotated[int | None, typer.Option("--chains", help="interleaved chains (oscillator j fed by j - K) "
@@ -138,7 +156,7 @@ def listen(
         raise InputError("--full-rate and --output-rate-hz: give one of them")
     if not full_rate and output_rate_hz is None:
         output_rate_hz = _default_output_rate(path)
-    cochlea = _cochlea(cf_map, n, low_hz, high_hz, chains, mu, _default_high_hz(path))
+    cochlea = _cochlea(cf_map, n, low_hz, high_hz, chains, mu, _default_high_hz(path), _default_low_hz(path))
     capped = high_hz is None and cf_map is not CfMap.paper and _default_high_hz(path) < HIGHEST_CF_HZ
     res = named(lambda: listen_file(path, cochlea, channel=_channel(channel), level_db=level_db,
                                     full_scale_db=full_scale_db, output_rate_hz=output_rate_hz, out=out,
@@ -156,7 +174,7 @@ def listen(
               "highest_cf_follows_the_file": bool(capped),
               "cf_hz_range": [float(cochlea.cf_hz.min()), float(cochlea.cf_hz.max())],
               "max_steps_per_sample": res.max_steps_per_sample, "steps_per_sample": res.steps_per_sample,
-              "peak_envelope": peak_env.tolist(),
+              "rtol": res.rtol, "arithmetic": res.arithmetic, "peak_envelope": peak_env.tolist(),
               "peak_envelope_db": (20 * np.log10(np.maximum(peak_env, 1e-300) / 1e-4)).tolist(),
               "units": {"peak_envelope": "input amplitude units (0 dB SPL = 1e-4)",
                         "peak_envelope_db": "dB re 1e-4", "input_level_db": "dB SPL, the RMS of the whole file "
@@ -171,8 +189,9 @@ def listen(
                    f"RMS of the whole file; its active part {res.active_level_db:.2f}), through {cochlea.n} "
                    f"oscillators ({record['cf_hz_range'][0]:.4g}-{record['cf_hz_range'][1]:.4g} Hz"
                    f"{', the highest 0.45 of the sample rate' if capped else ''}), "
-                   f"{res.steps_per_sample:.2f} steps per sample (at most {res.max_steps_per_sample}); peak "
-                   f"envelope {max(record['peak_envelope_db']):.1f} dB re 1e-4")
+                   f"{res.steps_per_sample:.2f} steps per sample (at most {res.max_steps_per_sample}) at rtol "
+                   f"{res.rtol:g} in {res.arithmetic.split(' (')[0]}; peak envelope "
+                   f"{max(record['peak_envelope_db']):.1f} dB re 1e-4")
         for p in written:
             typer.echo(f"wrote {p}")
 

@@ -117,7 +117,7 @@ class Stream:
             warnings.warn(f"Stream: {int(above.sum())} oscillator(s) have CFs above the input's Nyquist frequency "
                           f"{fs / 2:g} Hz (the highest {self.cochlea.cf_hz.max():.5g} Hz): they respond only to the "
                           "sound's content below it", UserWarning, stacklevel=3)
-        below = self.cochlea.cf_hz < low
+        below = self.cochlea.cf_hz < low * (1.0 - 1e-12)  # (a map that ends at the edge: at it, not below)
         if self.input == "analytic" and below.any():  # (e.g. kHz typed for Hz: --low-hz 0.02 --high-hz 20)
             warnings.warn(f"Stream: {int(below.sum())} oscillator(s) have CFs below the analytic filter's lower edge "
                           f"low_hz = {low:g} Hz (the lowest {self.cochlea.cf_hz.min():.4g} Hz): the filter removes "

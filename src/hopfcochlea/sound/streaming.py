@@ -46,6 +46,9 @@ class FileResult:
     level_db: float = float("nan")
     #: the level of its active part (``Waveform.active_level_db``: 10 ms blocks within 10 dB of the loudest)
     active_level_db: float = float("nan")
+    #: the integration's tolerance and arithmetic (``Stream``: float32 lanes from rtol = 1e-4 up, else float64)
+    rtol: float = float("nan")
+    arithmetic: str = ""
 
     @property
     def duration_s(self) -> float:
@@ -158,7 +161,8 @@ def listen_file(path: str | os.PathLike, cochlea: Cochlea, *, channel: int | str
         if sink is not None:
             sink.abort()
     return FileResult(src.path, fs, src.n_samples, n_frames, stream.max_steps_per_sample, stream.steps_per_sample,
-                      top, written, pooled, float(amplitude_to_db_spl(np.sqrt(2.0) * rms)), active)
+                      top, written, pooled, float(amplitude_to_db_spl(np.sqrt(2.0) * rms)), active, float(rtol),
+                      str(last.get("arithmetic", "")))
 
 
 __all__ = ["FileResult", "listen_file"]
