@@ -5,9 +5,9 @@
 Real-time factor (seconds of audio per second of compute, one process, best of 3; each stream primed with 0.5 s of
 the noise before the timing; envelope decimated to 1050 Hz) on 44.1 kHz white noise at 70 dB SPL for the paper
 chain (N = 10) and Greenwood cochleae of N = 100, 300, 1000 channels as N/10 interleaved chains, the scaling
-exponent in N, the saturated single 100-section chain as a stress figure, the generic kernel and the float64-lane
-wavefront on the 100-channel cochlea as the same run's baselines, the same cochlea with its full-rate response, at
-rtol = 5e-4, 1e-3 and 1e-2 and with noise, every row with its envelope error against an rtol = 1e-7 run, and
+exponent in N, the saturated single 100-section chain as a stress figure, the generic kernel on the 100-channel
+cochlea as the same run's baseline, the same cochlea with float32 lanes, with its full-rate response, at rtol =
+5e-4, 1e-3 and 1e-2 and with noise, every row with its envelope error against an rtol = 1e-7 run, and
 the peak memory of a 10x longer input with decimated output (fresh processes): through ``Stream`` and through
 ``hopfcochlea listen`` on a WAV file, writing the netCDF file and the cochleagram.
 """
@@ -39,25 +39,24 @@ PRIME_S = 0.5
 def rtf(cochlea: hc.Cochlea, seconds: float, generic: bool = False, repeats: int = 3, rtol: float = 1e-4,
         output_rate_hz: float | None = 1050.0, noise: float = 0.0,
         fs: float = FS, level_db: float = 70.0, error: bool = False,
-        lanes: type | None = None) -> tuple[float, float, float]:
+        precision: str = "double") -> tuple[float, float, float]:
     """Seconds of audio per second of compute, the best of ``repeats`` runs (the shared machine only ever slows a
     run down), the mean steps per sample of the timed part, and (``error``) the worst oscillator's RMS envelope
     error of the timed part against an rtol = 1e-7 run of the same sound (:func:`worst_error`; NaN otherwise, and
     with noise, whose draws follow the step plan). Each run primes its stream with ``PRIME_S`` of the noise (which
     also compiles), then times the next ``seconds``. ``generic``: the complex-valued kernel of ``solvers.chain``
-    even where the cochlea is layered chains (the baseline of ``solvers.wavefront``); ``lanes``: the wavefront's
-    lane type instead of the one ``rtol`` picks (``wavefront.lane_type``). The envelope is decimated to
+    even where the cochlea is layered chains (the baseline of ``solvers.wavefront``); ``precision``:
+    ``Stream``'s (the reference run is double). The envelope is decimated to
     ``output_rate_hz`` (None: the full-rate complex response, ``listen``'s default)."""
     w = hc.Waveform.noise(level_db, PRIME_S + seconds, fs, seed=0)
     n0 = int(PRIME_S * fs)
     peak = float(20 * np.log10(np.abs(w.samples).max() / 1e-4)) + 6.0
 
     def stream(tol: float) -> Stream:
-        s = Stream(cochlea, fs, peak_db=peak, output_rate_hz=output_rate_hz, rtol=tol, noise=noise)
+        s = Stream(cochlea, fs, peak_db=peak, output_rate_hz=output_rate_hz, rtol=tol, noise=noise,
+                   precision=precision if tol == rtol else "double")
         if generic:
             s._state["layers"] = 0
-        if lanes is not None:
-            s._state["lanes"] = np.empty(0, lanes)
         s.process(w.samples[:n0])
         return s
 
@@ -168,8 +167,8 @@ def main() -> None:
         default = hc.Cochlea.greenwood(100, chains=10, high_hz=0.45 * FS)  # the listen default at 44.1 kHz
         rows.append(("N = 100 (10 chains), the generic complex-valued kernel (baseline, same run)",
                      *rtf(default, opts.seconds, generic=True, error=True)))
-        rows.append(("N = 100 (10 chains), float64 lanes (the wavefront before float32 lanes; baseline, same run)",
-                     *rtf(default, opts.seconds, error=True, lanes=np.float64)))
+        rows.append(("N = 100 (10 chains), precision = 'single' (float32 lanes)",
+                     *rtf(default, opts.seconds, error=True, precision="single")))
         rows.append(("N = 100 (10 chains), full-rate complex response (no decimation)",
                      *rtf(default, opts.seconds, output_rate_hz=None, error=True)))
         for rtol in (5e-4, 1e-3, 1e-2):

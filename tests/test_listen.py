@@ -47,7 +47,7 @@ def _feed(stream: Stream, samples: np.ndarray, sizes) -> list:
 
 def _round_off(stream: Stream) -> float:
     """Relative round-off of ``stream``'s lanes: a chunk boundary changes the analytic filter's sums in their last
-    bits, which float32 lanes (``solvers.wavefront.SINGLE_RTOL``) carry as ~1e-7 of the largest response."""
+    bits, which float32 lanes (``precision="single"``) carry as ~1e-7 of the largest response."""
     single = stream._state["layers"] and stream._state["lanes"].dtype == np.float32
     return 1e-6 if single else 1e-12
 
@@ -77,23 +77,22 @@ def test_any_chunking_equals_the_one_shot_run():
     np.testing.assert_array_equal(t, one.time_s.values)
 
 
-@pytest.mark.parametrize(("rtol", "atol"), [(5e-5, 1e-12), (1e-4, 1e-6)], ids=["float64", "float32"])
-def test_the_layered_kernel_is_the_generic_one(rtol, atol):
+@pytest.mark.parametrize(("precision", "atol"), [("double", 1e-12), ("single", 1e-6)])
+def test_the_layered_kernel_is_the_generic_one(precision, atol):
     """Interleaved chains go through ``solvers.wavefront`` (vectorised over the layers); at one rate for every
     layer the generic complex-valued kernel of ``solvers.chain`` (double precision) takes the same steps and gives
-    the same numbers: to round-off where the lanes are float64 (rtol below ``SINGLE_RTOL``), to single precision's
-    rounding where they are float32 (8e-8 of the largest measured)."""
-    from hopfcochlea.solvers.wavefront import SINGLE_RTOL
+    the same numbers: to round-off in float64 lanes, to single precision's rounding in float32 ones (8e-8 of the
+    largest measured)."""
     from hopfcochlea.sound.listen import peak_db
 
     c = Cochlea.greenwood(22, 100.0, 7000.0, chains=4)  # a partial last layer
     w = Waveform.noise(75.0, 0.08, FS, seed=3) + Waveform.click(90.0, 0.08, FS, delay_s=0.03)
-    fast = Stream(c, FS, peak_db=peak_db(w), rtol=rtol)
-    slow = Stream(c, FS, peak_db=peak_db(w), rtol=rtol)
+    fast = Stream(c, FS, peak_db=peak_db(w), precision=precision)
+    slow = Stream(c, FS, peak_db=peak_db(w), precision=precision)
     assert fast._state["layers"] == 4 and not fast._state["multirate"]
     slow._state["layers"] = 0
     out = fast.process(w.samples)
-    assert out.attrs["arithmetic"].startswith("float32" if rtol >= SINGLE_RTOL else "float64")
+    assert out.attrs["arithmetic"].startswith("float32" if precision == "single" else "float64")
     a = np.concatenate([out.response.values, fast.finish().response.values])
     b = np.concatenate([slow.process(w.samples).response.values, slow.finish().response.values])
     assert fast.steps_per_sample == slow.steps_per_sample > 1
@@ -296,13 +295,14 @@ def test_the_shift_factor_is_numpy_exp():
     assert exp_decay(100.0) == exp_decay(4.0)  # bounded beyond its range, never growing
 
 
-@pytest.mark.parametrize("rtol", [1e-4, 5e-5], ids=["float32", "float64"])
-def test_slower_apical_layers_keep_the_exact_cascade(rtol):
+@pytest.mark.parametrize("precision", ["single", "double"])
+def test_slower_apical_layers_keep_the_exact_cascade(precision):
     """A loud tone through 4 interleaved chains at 44.1 kHz: the basal layers' nonlinear rates need more steps than
     the apical ones, so the layers from some b on take half the steps (``layered._plan``), fewer in all than one
     rate for every layer, and every oscillator still settles at the exact single-tone response (1e-4). Float32
-    lanes hold that down to 100 dB below the loudest; the apex, 120 dB down (7.6e-7 of it), sits at their
-    rounding noise, amplified by the apical places' gain (2.3e-3 measured; 1e-2 asserted)."""
+    lanes (``precision="single"``) hold that here down to 100 dB below the loudest; the apex, 120 dB down (7.6e-7
+    of it), sits at their drives' rounding, amplified by the apical places' gain (2.3e-3 measured; 1e-2
+    asserted)."""
     fs = 44100.0
     c = Cochlea.greenwood(40, 100.0, 16000.0, chains=4)
     f = float(c.cf_hz[9])
@@ -313,13 +313,13 @@ def test_slower_apical_layers_keep_the_exact_cascade(rtol):
     exact = single_tone_response(c, freq_hz=f, level_db=85.0).amplitude.values
     deep = exact < 1e-5 * exact.max()
     for multirate in (True, False):
-        s = Stream(c, fs, peak_db=peak_db(w), rtol=rtol)
+        s = Stream(c, fs, peak_db=peak_db(w), precision=precision)
         s._state["multirate"] = multirate
         parts = [s.process(w.samples), s.finish()]
         env = np.concatenate([p.envelope.values for p in parts])
         settled = env[-int(0.3 * fs) : -int(0.2 * fs)].mean(axis=0)  # before the Hilbert filter meets the end
         single = parts[0].attrs["arithmetic"].startswith("float32")
-        assert single == (rtol >= 1e-4) and deep.any()
+        assert single == (precision == "single") and deep.any()
         shown = ~deep if single else np.ones(c.n, bool)
         np.testing.assert_allclose(settled[shown], exact[shown], rtol=1e-4)
         np.testing.assert_allclose(settled, exact, rtol=1e-2)
@@ -503,3 +503,21 @@ def test_float32_lanes_round_like_float64_ones():
     assert steps[0] == steps[1]
     rms = np.sqrt(np.mean(envs[1] ** 2, axis=0))
     assert np.all(np.sqrt(np.mean((envs[0] - envs[1]) ** 2, axis=0)) <= 2e-5 * rms)
+
+
+def test_double_lanes_hold_a_steady_tone_deep_in_the_window():
+    """The ``listen`` default under a 4 kHz tone at 40 dB: every place within 80 dB of the loudest settles at the
+    exact single-tone response to 1e-4 in the default (double) lanes (1.9e-6 measured). A black-box review found
+    float32 lanes 1.1e-4 off at place 80 (52 dB down) and 1.2e-3 at place 89 (79 dB down), whatever the rtol:
+    their drives round to ~1e-7 of the loudest response (docs/numerics.md Sec. 4.7), hence double by default."""
+    fs = 44100.0
+    c = Cochlea.greenwood(100, chains=10, high_hz=0.45 * fs)
+    w = Waveform.tone(4000.0, 40.0, 0.5, fs)
+    ds = run(c, w)
+    assert ds.attrs["arithmetic"] == "float64"
+    t = ds.time_s.values
+    settled = ds.envelope.values[(t > 0.3) & (t < 0.42)]
+    exact = single_tone_response(c, freq_hz=4000.0, level_db=40.0).amplitude.values
+    shown = exact >= 1e-4 * exact.max()
+    assert shown[[79, 88]].all()
+    assert np.max(np.abs(settled[:, shown] / exact[shown] - 1)) <= 1e-4

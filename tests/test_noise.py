@@ -81,8 +81,8 @@ def test_phase_diffusion_of_a_noisy_emission():
     assert np.mean(np.abs(z) ** 2) == pytest.approx(_exact_mean(mu, D, lambda x: x), rel=0.01)
 
 
-@pytest.mark.parametrize("rtol", [1e-4, 5e-5], ids=["float32 lanes", "float64 lanes"])
-def test_noise_in_any_chunking_and_either_kernel(rtol):
+@pytest.mark.parametrize("precision", ["single", "double"])
+def test_noise_in_any_chunking_and_either_kernel(precision):
     """The same seed, the same noise: in any chunking (to the lanes' round-off: a chunk boundary changes the
     analytic filter's sums in their last bits, which float32 lanes carry as ~1e-7 of the largest response), and
     through the generic kernel (double precision; its draws bit for bit, so the two differ by the lanes'
@@ -90,12 +90,12 @@ def test_noise_in_any_chunking_and_either_kernel(rtol):
     decaying: 2.7e-6 of the largest after 0.2 s at float32 measured, 1e-5 asserted."""
     c = hc.Cochlea.greenwood(12, 200.0, 1500.0, chains=3, mu=0.01)
     x = hc.Waveform.tone(700.0, 30.0, 0.2, FS).samples
-    one = Stream(c, FS, noise=1e-8, seed=7, rtol=rtol)
+    one = Stream(c, FS, noise=1e-8, seed=7, precision=precision)
     ref = np.concatenate([one.process(x).response.values, one.finish().response.values])
-    tol = 1e-5 if rtol >= 1e-4 else 1e-12
+    tol = 1e-5 if precision == "single" else 1e-12
     rng = np.random.default_rng(0)
     for generic in (False, True):
-        s = Stream(c, FS, noise=1e-8, seed=7, rtol=rtol)
+        s = Stream(c, FS, noise=1e-8, seed=7, precision=precision)
         if generic:
             s._state["layers"] = 0
         parts, at = [], 0

@@ -19,10 +19,15 @@ class CfMap(StrEnum):
     paper = "paper"
 
 
+class Precision(StrEnum):
+    double = "double"
+    single = "single"
+
+
 #: listen_file's argument names in its errors, as the options of this command
 OPTION_NAMES = {"level_db": "--level-db", "full_scale_db": "--full-scale-db", "output_rate_hz": "--output-rate-hz",
                 "channel": "--channel", "out": "--out", "level_db and full_scale_db": "--level-db and --full-scale-db",
-                "rtol": "--rtol"}
+                "rtol": "--rtol", "precision": "--precision"}
 
 
 def _channel(text: str | None):
@@ -138,6 +143,10 @@ def listen(
                                             "rate instead of the envelope")] = False,
     rtol: Annotated[float, typer.Option("--rtol", help="relative tolerance of the integration, 1e-10..1e-2 "
                                         "(looser is faster: the step grows as rtol^(1/4))")] = 1e-4,
+    precision: Annotated[Precision, typer.Option("--precision", case_sensitive=False,
+                                                 help="double, or single: float32 lanes for interleaved chains, "
+                                                 "1.6-1.8x faster, rounding to ~1e-7 of the loudest response "
+                                                 "(places 60-80 dB below it off by 1e-4 to 7e-3)")] = Precision.double,
     out: Annotated[Path | None, typer.Option("--out", help="netCDF file of the result")] = None,
     plot: Annotated[Path | None, typer.Option("--plot", help="PNG cochleagram")] = None,
     as_json: JSON_OPT = False,
@@ -160,7 +169,8 @@ def listen(
     capped = high_hz is None and cf_map is not CfMap.paper and _default_high_hz(path) < HIGHEST_CF_HZ
     res = named(lambda: listen_file(path, cochlea, channel=_channel(channel), level_db=level_db,
                                     full_scale_db=full_scale_db, output_rate_hz=output_rate_hz, out=out,
-                                    progress=_long_sound(path), rtol=rtol), OPTION_NAMES)
+                                    progress=_long_sound(path), rtol=rtol,
+                                    precision=Precision(precision).value), OPTION_NAMES)
     written = [res.written] if res.written is not None else []
     if plot is not None:
         from ..experiments.render import render_png

@@ -5,7 +5,7 @@ A cochlea of K interleaved chains of the paper's kind (``feeds[j] = j - K``, the
 the paper's chain is K = 1) is a stack of layers of K oscillators, each layer driven at every Lawson RK4 stage
 by the stage states of the layer before it. Every per-oscillator quantity sits in a row of a flat array whose
 row stride ``LANES`` is a compile-time constant and whose indices are unsigned: the compiler can then prove the
-rows disjoint and vectorises the loops over lanes (float32 or float64 ones: ``wavefront.SINGLE_RTOL``). Idle
+rows disjoint and vectorises the loops over lanes (float64 ones, or float32: ``wavefront.LANE_TYPES``). Idle
 lanes (a partial last layer) hold idle oscillators (w = 0, E = 1: they stay at 0). The scheme is
 ``time_domain.lawson_rk4``'s, term for term (with the shift ``chain.SHIFT``); each sample may give the apical
 layers half the steps of the basal ones (``_plan``). ``solvers.chain.integrate_sampled`` handles any other

@@ -10,8 +10,8 @@ m + L - 1 times a sample instead of m L. It replaced a kernel that looped over o
 gave the same numbers to the last bit (tested with and without noise, at one rate and with slower layers, before
 that kernel was removed): the ``listen`` default ran 1.43-1.80x faster, one chain of 100 sections 2.4x.
 
-From rtol = 1e-4 up the lanes are float32 (:data:`SINGLE_RTOL`), 16 to a vector, with the state's update
-compensated (:func:`_wave_step`): float64's envelope errors on the test sounds, 1.47-1.64x its speed.
+The lanes are float64, or float32 on request (:data:`LANE_TYPES`), 16 to a vector, with the state's update
+compensated (:func:`_wave_step`): 1.57-1.78x the speed, at a rounding floor of ~1e-7 of the loudest response.
 """
 
 from __future__ import annotations
@@ -43,18 +43,11 @@ from .layered import (
 )
 from .noise import mix, normal_pair, sample_key
 
-#: The tightest tolerance at which the lanes compute in single precision (16 lanes a vector instead of 8), with
-#: the state's update compensated (:func:`_wave_step`); below it they compute in double precision. On the ``listen``
-#: default's test sounds at rtol = 1e-4 the worst envelope errors are float64's within 10 % (2.0e-6 / 2.0e-6 on
-#: pink noise with a tone, 8.2e-5 / 7.5e-5 at 0.45 fs, 6.6e-5 / 6.6e-5 on a 95 dB click, 9.3e-6 / 1.1e-5 on two
-#: tones, 3.0e-4 / 3.0e-4 at 0.44 fs, 4.8e-3 / 4.8e-3 on the 18 kHz burst); at 1e-6 single precision stops
-#: following the tolerance (3.2e-5 at 0.45 fs, 4.8e-4 on the burst), hence double precision below 1e-4.
-SINGLE_RTOL = 1e-4
-
-
-def lane_type(rtol: float) -> type:
-    """The lanes' floating-point type at ``rtol`` (:data:`SINGLE_RTOL`)."""
-    return np.float32 if rtol >= SINGLE_RTOL else np.float64
+#: The lanes' floating-point type by ``Stream``'s ``precision``. "single" (16 lanes a vector instead of 8, the
+#: state's update compensated: :func:`_wave_step`) runs the ``listen`` default 1.57-1.78x faster, but its drives
+#: round to ~1e-7 of the loudest response at every place, which sections 60-80 dB below it show as 1e-4 to 7e-3
+#: of their own envelope whatever the tolerance (docs/numerics.md Sec. 4.7): an option, not the default.
+LANE_TYPES = {"double": np.float64, "single": np.float32}
 
 
 def wavefront_fits(n: int, k: int) -> bool:
@@ -74,8 +67,8 @@ def _wave_step(S, G, Xin, Xout, lo, n, KP, hh, h, h6, one):
     The state's update is ``u + delta``, ``delta = d u + h / 6 (...)`` with ``d = E^2 - 1`` (rows 5, 6), summed
     with a compensation (Kahan's; rows 11, 12): in single precision a slow section's state changes by ~1e-3 of
     itself a step and would round the same way step after step (a 110 Hz section keeps ~18 000 steps of memory),
-    and a rounded ``E^2`` would bias its damping; so written, float32 lanes give float64's envelope errors at the
-    default tolerance (docs/numerics.md Sec. 4.7)."""
+    and a rounded ``E^2`` would bias its damping; so written, float32 lanes' states round like float64's, and
+    what remains is their drives' rounding (docs/numerics.md Sec. 4.7)."""
     for i in range(n):
         j = np.uint64(lo) + np.uint64(i)
         c = j
@@ -180,7 +173,7 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
     states (the chain is feed-forward, so their input is a known function of time, sampled to 4th order); a slower
     layer's step k takes the noise of the fine step 2k + 1. ``used[r]`` counts half steps summed over the layers,
     ``2 b m + (L - b) m``, so that the sum over any chunking is exact. The lanes compute in ``proto``'s type
-    (float32 or float64, :data:`SINGLE_RTOL`); ``comp`` (2N: Re, Im) carries the state's compensation
+    (float32 or float64, :data:`LANE_TYPES`); ``comp`` (2N: Re, Im) carries the state's compensation
     (:func:`_wave_step`) from call to call, as ``u`` carries the state, so that any chunking gives the same bits."""
     N = cf.size
     L = (N + K - 1) // K
@@ -309,4 +302,4 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
 
 
 
-__all__ = ["SINGLE_RTOL", "integrate_wavefront", "lane_type", "wavefront_fits"]
+__all__ = ["LANE_TYPES", "integrate_wavefront", "wavefront_fits"]

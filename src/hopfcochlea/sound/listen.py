@@ -16,11 +16,11 @@ model and the input, not by the sample rate: each sample takes ``m = 1, 2, 3, ..
 a CF plus the nonlinear rate ``w_j (|mu_j| + max(s_j, 3 X_j - s_j))``, X_j the larger of ``|u_j|^2`` and
 ``|F_j|^(2/3)``; at most the bound for the declared peak level (``|u_j|^3 <= |F_j|`` along the chain). Layers of
 at least 64 chains may give their apical layers half the steps of the basal ones (docs/numerics.md Sec. 4.7).
-From rtol = 1e-4 up (the default) the interleaved chains' lanes compute in float32 with a compensated state
-update, which keeps float64's envelope errors on the test sounds; below it in float64 (``attrs["arithmetic"]``).
-``Stream.process`` carries every state (filter histories, interpolator, integrator, decimation), so any chunking
-equals the one-shot run to round-off (float32's, ~1e-7 of the largest response, in float32 lanes), and memory
-does not grow with the length of the sound.
+Interleaved chains compute in float64 lanes, or in float32 ones with ``precision="single"`` (1.6-1.8x faster;
+their drives round to ~1e-7 of the loudest response, which places 60-80 dB below it show: ``attrs["arithmetic"]``
+says which ran). ``Stream.process`` carries every state (filter histories, interpolator, integrator,
+decimation), so any chunking equals the one-shot run to round-off (in float32 lanes ~1e-7 of the largest
+response), and memory does not grow with the length of the sound.
 
 Unlike ``steady_state``, mu > 0 is allowed: the time course is well defined, and self-oscillation is a real
 phenomenon (spontaneous otoacoustic emissions). CFs above the input's Nyquist frequency are allowed and reported.
@@ -43,7 +43,7 @@ from ..model import Cochlea
 from ..solvers.chain import integrate_sampled
 from ..solvers.layered import MULTIRATE_LANES, layer_width
 from ..solvers.noise import noise_scales
-from ..solvers.wavefront import integrate_wavefront, lane_type, wavefront_fits
+from ..solvers.wavefront import LANE_TYPES, integrate_wavefront, wavefront_fits
 from ..units import AMPLITUDE_UNITS, HZ, RAD_S, db_spl_to_amplitude
 from .analytic import INTERP_HALF, AnalyticFilter, analytic_peak, check_low_hz, default_low_hz, interpolator
 from .plan import (
@@ -71,10 +71,11 @@ class Stream:
     ``fs / output_rate_hz = p / d`` (frame b holds samples ``b p // d`` to ``(b + 1) p // d``: 44 or 45 samples
     for 1 kHz at 44.1 kHz). ``noise`` (D, a scalar or one per oscillator) and ``seed``: complex white noise in each
     section's forcing (:func:`run`); the same seed gives the same noise in any chunking. ``rtol``: 1e-4 unless
-    told (``plan.SOUND_RTOL``: the envelope errors measured at it, and at looser ones, are listed there); from 1e-4
-    up interleaved chains compute in float32 (``solvers.wavefront.SINGLE_RTOL``), whose rounding shows only in
-    responses ~100 dB or more below the loudest, and at the apex of a saturated chain much deeper than the
-    ear's (docs/numerics.md Sec. 4.7): give a smaller rtol (float64) there.
+    told (``plan.SOUND_RTOL``: the envelope errors measured at it, and at looser ones, are listed there).
+    ``precision``: ``"double"``, or ``"single"`` for float32 lanes in interleaved chains (any other ``feeds`` run
+    in double): 1.57-1.78x faster on the ``listen`` default, but their drives round to ~1e-7 of the loudest
+    response at every place, so a place 60-80 dB below it is off by 1e-4 to 7e-3 of its own envelope at any rtol
+    (docs/numerics.md Sec. 4.7): for views within ~60 dB.
     """
 
     cochlea: Cochlea
@@ -86,6 +87,7 @@ class Stream:
     rtol: float = SOUND_RTOL
     noise: ArrayLike = 0.0
     seed: int = 0
+    precision: str = "double"
     _state: dict = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -98,6 +100,8 @@ class Stream:
             raise InputError(f"peak_db: must be finite, got {self.peak_db!r}")
         if not (np.isfinite(self.rtol) and 1e-10 <= self.rtol <= 1e-2):
             raise InputError(f"rtol: must lie in [1e-10, 1e-2], got {self.rtol!r}")
+        if self.precision not in LANE_TYPES:
+            raise InputError(f"precision: 'double' or 'single', got {self.precision!r}")
         intensity = noise_intensity(self.noise, self.cochlea.n)
         if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or not 0 <= self.seed < 2**63:
             raise InputError(f"seed: need an integer in 0..2**63 - 1, got {self.seed!r}")
@@ -148,7 +152,7 @@ class Stream:
             multirate=layers >= MULTIRATE_LANES, step_unit=1, intensity=intensity, sigma=sigma,
             c_h=sound_step_constant(self.rtol), steps=0, samples=0, peak=peak, grid=grid,
             a_hist=np.zeros(2 * INTERP_HALF - 1, complex), u=np.zeros(self.cochlea.n, complex),
-            comp=np.zeros(2 * self.cochlea.n), lanes=np.empty(0, lane_type(self.rtol)),
+            comp=np.zeros(2 * self.cochlea.n), lanes=np.empty(0, LANE_TYPES[self.precision]),
             emitted=-(D + INTERP_HALF), acc=np.zeros(self.cochlea.n), in_block=0, n_blocks=0, done=False)
 
     @property
@@ -341,17 +345,18 @@ def progress_reporter(progress: bool | Callable[[int, int], None], total: int) -
 def run(cochlea: Cochlea, waveform: Waveform, output_rate_hz: float | None = None,
         progress: bool | Callable[[int, int], None] = False, *,
         input: str = "analytic", low_hz: float | None = None, rtol: float = SOUND_RTOL, noise: ArrayLike = 0.0,
-        seed: int = 0) -> xr.Dataset:
+        seed: int = 0, precision: str = "double") -> xr.Dataset:
     """The response of every oscillator to ``waveform`` (one :class:`Stream`, the peak level taken from the
     sound): ``response`` (complex z_j(t)), ``envelope`` and ``envelope_db`` over ``time`` x ``oscillator``.
     ``progress``: ``True`` for a rich progress bar, or a callable ``progress(done, total)`` (samples), called once a
     second of sound. ``noise``: the intensity D (scalar, or one per oscillator) of complex white noise added to
     every section's forcing, ``F_j + eta_j(t)`` with ``E[eta_j(t) eta_j(s)*] = 2 D_j delta(t - s)`` (real and
-    imaginary parts independent, D each), reproducible from ``seed`` in any chunking (docs/numerics.md Sec. 4.9)."""
+    imaginary parts independent, D each), reproducible from ``seed`` in any chunking (docs/numerics.md Sec. 4.9).
+    ``precision``: :class:`Stream`'s."""
     if not isinstance(waveform, Waveform):
         raise InputError(f"waveform: need a Waveform, got {type(waveform).__name__}")
     stream = Stream(cochlea, waveform.sample_rate_hz, peak_db=peak_db(waveform, low_hz), input=input, low_hz=low_hz,
-                    output_rate_hz=output_rate_hz, rtol=rtol, noise=noise, seed=seed)
+                    output_rate_hz=output_rate_hz, rtol=rtol, noise=noise, seed=seed, precision=precision)
     step = max(1, int(round(waveform.sample_rate_hz)))
     parts = []
     with progress_reporter(progress, waveform.n_samples) as report:

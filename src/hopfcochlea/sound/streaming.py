@@ -46,7 +46,7 @@ class FileResult:
     level_db: float = float("nan")
     #: the level of its active part (``Waveform.active_level_db``: 10 ms blocks within 10 dB of the loudest)
     active_level_db: float = float("nan")
-    #: the integration's tolerance and arithmetic (``Stream``: float32 lanes from rtol = 1e-4 up, else float64)
+    #: the integration's tolerance and arithmetic (``Stream``'s ``precision``: float64, or float32 lanes)
     rtol: float = float("nan")
     arithmetic: str = ""
 
@@ -90,11 +90,11 @@ def listen_file(path: str | os.PathLike, cochlea: Cochlea, *, channel: int | str
                 output_rate_hz: float | None = None, out: str | os.PathLike | None = None, block_s: float = 1.0,
                 progress: bool | Callable[[int, int], None] = False, input: str = "analytic",
                 low_hz: float | None = None,
-                rtol: float = SOUND_RTOL) -> FileResult:
+                rtol: float = SOUND_RTOL, precision: str = "double") -> FileResult:
     """The sound in ``path`` (calibrated by ``level_db``, its RMS level in dB SPL, or ``full_scale_db``, the
     level of a digital full-scale sine, default 100) through ``cochlea`` as :func:`hopfcochlea.run` does, in
     blocks of ``block_s`` seconds; the Dataset is written to ``out`` (netCDF) as it goes. ``rtol``: 1e-4 unless
-    told, as for ``run`` (``plan.SOUND_RTOL``)."""
+    told, as for ``run`` (``plan.SOUND_RTOL``); ``precision``: :class:`Stream`'s."""
     if level_db is not None and full_scale_db is not None:
         raise InputError("level_db and full_scale_db: give one of them")
     if out is not None and Path(out).is_dir():
@@ -108,7 +108,8 @@ def listen_file(path: str | os.PathLike, cochlea: Cochlea, *, channel: int | str
     # the stream first: its own checks (output rate, rtol, ...) come before the file is read
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # (the stream that runs says it)
-        probe = Stream(cochlea, fs, input=input, low_hz=low, output_rate_hz=output_rate_hz, rtol=rtol)
+        probe = Stream(cochlea, fs, input=input, low_hz=low, output_rate_hz=output_rate_hz, rtol=rtol,
+                       precision=precision)
     decim = probe.decimation
     n_frames = probe.frames_in(src.n_samples)
     if n_frames == 0:
@@ -117,7 +118,7 @@ def listen_file(path: str | os.PathLike, cochlea: Cochlea, *, channel: int | str
     scale, peak, rms, active = _calibration(src, block, level_db, full_scale_db, low)
     try:
         stream = Stream(cochlea, fs, peak_db=level_of_peak(peak), input=input, low_hz=low,
-                        output_rate_hz=output_rate_hz, rtol=rtol)
+                        output_rate_hz=output_rate_hz, rtol=rtol, precision=precision)
     except InputError as exc:  # (only the level can fail here: the probe stream took every other argument)
         name, value = (("level_db", level_db) if level_db is not None else
                        ("full_scale_db", DEFAULT_FULL_SCALE_DB if full_scale_db is None else full_scale_db))
