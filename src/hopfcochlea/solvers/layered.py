@@ -37,7 +37,8 @@ WIDTH = 4
 #: 44.1 kHz, one rate against the plan: 10, 16 and 30 lanes 1.07x, 1.09x and 1.23x faster; one 100-section chain
 #: 1.23x; 100 lanes, 1000 channels in 100 chains, 0.89x).
 MULTIRATE_LANES = 64
-#: Rows of the state array: Re u, Im u, w, Re E, Im E, Re d, Im d (``d = E^2 - 1``), mu, detune, rate, shift,
+#: Rows of the state array: Re u, Im u, w, Re E, Im E, Re E^2, Im E^2 (float32 lanes: of ``d = E^2 - 1``), mu,
+#: detune, rate, shift,
 #: and the compensation of Re u, Im u (``wavefront._wave_step``).
 ROWS = 13
 _R = tuple(np.uint64(k * LANES) for k in range(ROWS))
@@ -59,15 +60,18 @@ def layer_lanes(k: int) -> int:
 
 
 @njit(cache=True, nogil=True, fastmath={"contract"}, error_model="numpy")
-def _factors(S, er, ei, lo, hi, hh):
-    """Rows 3-6 of ``S`` at the lanes ``lo .. hi``: ``E = (er + i ei) e^{-w shift hh}`` (``hh = h / 2``) and
-    ``d = E^2 - 1``, both in double precision before they are stored in ``S``'s: ``d`` keeps its own relative
-    precision where E^2 is close to 1 (a slow section's step), which a rounded E^2 would not."""
+def _factors(S, er, ei, lo, hi, hh, single):
+    """Rows 3-6 of ``S`` at the lanes ``lo .. hi``: ``E = (er + i ei) e^{-w shift hh}`` (``hh = h / 2``), and
+    ``E^2`` or, for float32 lanes (``single``), ``d = E^2 - 1``, computed in double precision before they are
+    stored in ``S``'s: ``d`` keeps its own relative precision where E^2 is close to 1 (a slow section's step),
+    which a rounded E^2 would not (``wavefront._wave_step``)."""
     for i in range(hi - lo):
         j = np.uint64(lo) + np.uint64(i)
         d = exp_decay(hh * np.float64(S[j + R2]) * np.float64(S[j + R10]))
         a, b = er[j] * d, ei[j] * d
-        S[j + R3], S[j + R4], S[j + R5], S[j + R6] = a, b, (a - 1.0) * (a + 1.0) - b * b, 2.0 * a * b
+        S[j + R3], S[j + R4] = a, b
+        S[j + R5] = (a - 1.0) * (a + 1.0) - b * b if single else a * a - b * b
+        S[j + R6] = 2.0 * a * b
 
 
 @njit(cache=True, nogil=True, fastmath={"contract"}, error_model="numpy")

@@ -56,57 +56,84 @@ def wavefront_fits(n: int, k: int) -> bool:
     return -(-n // k) * k + k <= LANES
 
 
+@njit(cache=True, nogil=True, fastmath={"contract"}, inline="always")
+def _stages(S, G, Xin, j, hh):
+    """Lane j's first three stages (:func:`_wave_step`): its rows and drive factor, k1, s2, k2, s3, k3."""
+    g = G[j]
+    wj = S[j + R2]
+    a, b = S[j], S[j + R1]
+    er, ei, qr, qi = S[j + R3], S[j + R4], S[j + R5], S[j + R6]
+    sh = S[j + R10]
+    nn = a * a + b * b - sh
+    k1r = wj * (g * Xin[j] - nn * a)
+    k1i = wj * (g * Xin[j + R1] - nn * b)
+    tr, ti = a + hh * k1r, b + hh * k1i
+    s2r, s2i = er * tr - ei * ti, er * ti + ei * tr
+    nn = s2r * s2r + s2i * s2i - sh
+    k2r = wj * (g * Xin[j + R2] - nn * s2r)
+    k2i = wj * (g * Xin[j + R3] - nn * s2i)
+    eur, eui = er * a - ei * b, er * b + ei * a
+    s3r, s3i = eur + hh * k2r, eui + hh * k2i
+    nn = s3r * s3r + s3i * s3i - sh
+    k3r = wj * (g * Xin[j + R4] - nn * s3r)
+    k3i = wj * (g * Xin[j + R5] - nn * s3i)
+    return g, wj, a, b, er, ei, qr, qi, sh, k1r, k1i, s2r, s2i, k2r, k2i, s3r, s3i, k3r, k3i
+
+
+@njit(cache=True, nogil=True, fastmath={"contract"}, inline="always")
+def _last_stage(Xin, Xout, j, o, h, h6, g, wj, a, b, er, ei, e2ur, e2ui, e2r, e2i, sh, k1r, k1i, s2r, s2i, k2r, k2i,
+                s3r, s3i, k3r, k3i):
+    """Lane j's fourth stage from ``E^2 u`` and ``E^2`` (:func:`_wave_step`), its stage states written to
+    ``Xout[o]``; returns ``h / 6 (E^2 k1 + 2 E (k2 + k3) + k4)``."""
+    s4r = e2ur + h * (er * k3r - ei * k3i)
+    s4i = e2ui + h * (er * k3i + ei * k3r)
+    nn = s4r * s4r + s4i * s4i - sh
+    k4r = wj * (g * Xin[j + R6] - nn * s4r)
+    k4i = wj * (g * Xin[j + R7] - nn * s4i)
+    mr, mi = k2r + k3r, k2i + k3i
+    pr, pi = er * mr - ei * mi, er * mi + ei * mr
+    Xout[o], Xout[o + R1], Xout[o + R2], Xout[o + R3] = a, b, s2r, s2i
+    Xout[o + R4], Xout[o + R5], Xout[o + R6], Xout[o + R7] = s3r, s3i, s4r, s4i
+    return (h6 * ((e2r * k1r - e2i * k1i) + (pr + pr) + k4r),
+            h6 * ((e2r * k1i + e2i * k1r) + (pi + pi) + k4i))
+
+
 @njit(cache=True, nogil=True, fastmath={"contract"})
-def _wave_step(S, G, Xin, Xout, lo, n, KP, hh, h, h6, one):
+def _wave_step(S, G, Xin, Xout, lo, n, KP, hh, h, h6, one, compensate):
     """One Lawson RK4 step (``time_domain.lawson_rk4``, in real arithmetic, the shift in row 10) of the lanes
     ``lo .. lo + n`` of ``S``, lane j driven by ``G[j]`` times the stage states at ``Xin[j]`` (rows of 8: Re, Im of
     stages 1-4; lane j - KP's, or the input for the first layer), its own stage states written to
     ``Xout[j + KP]`` (the drive of lane j + KP in the next pass). ``hh, h, h6, one``: h / 2, h, h / 6 and 1 in
-    ``S``'s type, so that nothing in the loop widens it.
+    ``S``'s type, so that nothing in the loop widens it. ``compensate``: float32 lanes' compensated update (below;
+    a loop of its own, so that float64 lanes pay nothing for it).
 
-    The state's update is ``u + delta``, ``delta = d u + h / 6 (...)`` with ``d = E^2 - 1`` (rows 5, 6), summed
-    with a compensation (Kahan's; rows 11, 12): in single precision a slow section's state changes by ~1e-3 of
+    In float32 lanes the state's update is ``u + delta``, ``delta = d u + h / 6 (...)`` with ``d = E^2 - 1`` in
+    rows 5, 6 (float64 lanes keep ``E^2`` there and ``E^2 u + h / 6 (...)``), summed with a compensation (Kahan's;
+    rows 11, 12): in single precision a slow section's state changes by ~1e-3 of
     itself a step and would round the same way step after step (a 110 Hz section keeps ~18 000 steps of memory),
     and a rounded ``E^2`` would bias its damping; so written, float32 lanes' states round like float64's, and
     what remains is their drives' rounding (docs/numerics.md Sec. 4.7)."""
-    for i in range(n):
-        j = np.uint64(lo) + np.uint64(i)
-        c = j
-        o = j + np.uint64(KP)
-        g = G[j]
-        wj = S[j + R2]
-        a, b = S[j], S[j + R1]
-        er, ei, dr, di = S[j + R3], S[j + R4], S[j + R5], S[j + R6]
-        sh = S[j + R10]
-        nn = a * a + b * b - sh
-        k1r = wj * (g * Xin[c] - nn * a)
-        k1i = wj * (g * Xin[c + R1] - nn * b)
-        tr, ti = a + hh * k1r, b + hh * k1i
-        s2r, s2i = er * tr - ei * ti, er * ti + ei * tr
-        nn = s2r * s2r + s2i * s2i - sh
-        k2r = wj * (g * Xin[c + R2] - nn * s2r)
-        k2i = wj * (g * Xin[c + R3] - nn * s2i)
-        eur, eui = er * a - ei * b, er * b + ei * a
-        s3r, s3i = eur + hh * k2r, eui + hh * k2i
-        nn = s3r * s3r + s3i * s3i - sh
-        k3r = wj * (g * Xin[c + R4] - nn * s3r)
-        k3i = wj * (g * Xin[c + R5] - nn * s3i)
-        dur, dui = dr * a - di * b, dr * b + di * a  # (E^2 - 1) u
-        s4r = (a + dur) + h * (er * k3r - ei * k3i)
-        s4i = (b + dui) + h * (er * k3i + ei * k3r)
-        nn = s4r * s4r + s4i * s4i - sh
-        k4r = wj * (g * Xin[c + R6] - nn * s4r)
-        k4i = wj * (g * Xin[c + R7] - nn * s4i)
-        mr, mi = k2r + k3r, k2i + k3i
-        pr, pi = er * mr - ei * mi, er * mi + ei * mr
-        e2r = dr + one
-        yr = dur + h6 * ((e2r * k1r - di * k1i) + (pr + pr) + k4r) - S[j + R11]
-        yi = dui + h6 * ((e2r * k1i + di * k1r) + (pi + pi) + k4i) - S[j + R12]
-        ur, ui = a + yr, b + yi
-        S[j + R11], S[j + R12] = (ur - a) - yr, (ui - b) - yi
-        S[j], S[j + R1] = ur, ui
-        Xout[o], Xout[o + R1], Xout[o + R2], Xout[o + R3] = a, b, s2r, s2i
-        Xout[o + R4], Xout[o + R5], Xout[o + R6], Xout[o + R7] = s3r, s3i, s4r, s4i
+    if compensate:  # rows 5, 6: d = E^2 - 1
+        for i in range(n):
+            j = np.uint64(lo) + np.uint64(i)
+            g, wj, a, b, er, ei, dr, di, sh, k1r, k1i, s2r, s2i, k2r, k2i, s3r, s3i, k3r, k3i = _stages(
+                S, G, Xin, j, hh)
+            dur, dui = dr * a - di * b, dr * b + di * a  # the linear part's change d u
+            yr, yi = _last_stage(Xin, Xout, j, j + np.uint64(KP), h, h6, g, wj, a, b, er, ei, a + dur, b + dui,
+                                 dr + one, di, sh, k1r, k1i, s2r, s2i, k2r, k2i, s3r, s3i, k3r, k3i)
+            yr, yi = (dur + yr) - S[j + R11], (dui + yi) - S[j + R12]
+            ur, ui = a + yr, b + yi
+            S[j + R11], S[j + R12] = (ur - a) - yr, (ui - b) - yi
+            S[j], S[j + R1] = ur, ui
+    else:  # rows 5, 6: E^2
+        for i in range(n):
+            j = np.uint64(lo) + np.uint64(i)
+            g, wj, a, b, er, ei, e2r, e2i, sh, k1r, k1i, s2r, s2i, k2r, k2i, s3r, s3i, k3r, k3i = _stages(
+                S, G, Xin, j, hh)
+            e2ur, e2ui = e2r * a - e2i * b, e2r * b + e2i * a
+            yr, yi = _last_stage(Xin, Xout, j, j + np.uint64(KP), h, h6, g, wj, a, b, er, ei, e2ur, e2ui, e2r,
+                                 e2i, sh, k1r, k1i, s2r, s2i, k2r, k2i, s3r, s3i, k3r, k3i)
+            S[j], S[j + R1] = e2ur + yr, e2ui + yi
 
 
 @njit(cache=True, nogil=True)
@@ -147,18 +174,21 @@ def _draw(Z, n, base, s_of, j_of):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _kick(S, lo, hi, sig, Z, at, n):
+def _kick(S, lo, hi, sig, Z, at, n, compensate):
     """A pass's noise added to its lanes ``lo .. hi``: lane j gets ``sig[j] (n1 + i n2)``, its draws at ``at``
-    on (contiguous: :func:`_pass_order`), summed with the state's compensation (:func:`_wave_step`). No branch:
-    idle lanes have ``sig = 0``."""
+    on (contiguous: :func:`_pass_order`), with ``compensate`` summed with the state's compensation
+    (:func:`_wave_step`). No branch on the lanes: idle ones have ``sig = 0``."""
     for t in range(hi - lo):
         j = np.uint64(lo + t)
-        yr = sig[j] * Z[at + t] - S[j + R11]
-        yi = sig[j] * Z[n + at + t] - S[j + R12]
+        yr, yi = sig[j] * Z[at + t], sig[j] * Z[n + at + t]
         a, b = S[j], S[j + R1]
-        ur, ui = a + yr, b + yi
-        S[j + R11], S[j + R12] = (ur - a) - yr, (ui - b) - yi
-        S[j], S[j + R1] = ur, ui
+        if compensate:
+            yr, yi = yr - S[j + R11], yi - S[j + R12]
+            ur, ui = a + yr, b + yi
+            S[j + R11], S[j + R12] = (ur - a) - yr, (ui - b) - yi
+            S[j], S[j + R1] = ur, ui
+        else:
+            S[j], S[j + R1] = a + yr, b + yi
 
 
 @njit(cache=True, nogil=True)
@@ -183,8 +213,9 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
     noisy = sigma.size > 0
     lsig = _lane_noise(NP, sigma).astype(proto.dtype)
     S = np.empty(ROWS * LANES, proto.dtype)
-    for row in range(ROWS):  # idle lanes: state 0, w = 0, E = 1, d = 0, mu = detune = shift = 0 (rate 0)
-        S[row * LANES : row * LANES + NP] = 1.0 if row == 3 else 0.0
+    single = proto.itemsize == 4  # float32 lanes: their state's update compensated
+    for row in range(ROWS):  # idle lanes: state 0, w = 0, E = 1, E^2 = 1 or d = 0, mu = detune = shift = 0
+        S[row * LANES : row * LANES + NP] = 1.0 if row == 3 or (row == 5 and not single) else 0.0
     G = np.full(NP, kappa).astype(proto.dtype)  # the drive's factor: 1 for the first layer (the input), kappa after
     G[:K] = 1.0
     for j in range(N):
@@ -240,9 +271,9 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
         hv[0], hv[1], hv[2] = 0.5 * h, h, h / 6.0
         hv2[0], hv2[1], hv2[2] = h, 2.0 * h, h / 3.0
         interpolate(2 * m, abuf[r : r + n_taps], weights[level], Fr, Fi)
-        _factors(S, EL[level, 0], EL[level, 1], 0, b * K, 0.5 * h)
+        _factors(S, EL[level, 0], EL[level, 1], 0, b * K, 0.5 * h, single)
         if b < L:
-            _factors(S, EL[half[level], 0], EL[half[level], 1], b * K, NP, h)
+            _factors(S, EL[half[level], 0], EL[half[level], 1], b * K, NP, h, single)
             for c in range(K):  # layer b - 1's state at the sample's start
                 edge[0, c], edge[0, K + c] = S[(b - 1) * K + c], S[LANES + (b - 1) * K + c]
         Xin, Xout = Xa, Xb
@@ -267,9 +298,9 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
                     Xin[4 * LANES + c], Xin[5 * LANES + c], Xin[6 * LANES + c], Xin[7 * LANES + c] = fbr, fbi, fcr, fci
             first = max(0, p - m + 1)
             last = min(b - 1, p)
-            _wave_step(S, G, Xin, Xout, first * K, (last - first + 1) * K, K, hv[0], hv[1], hv[2], hv[3])
+            _wave_step(S, G, Xin, Xout, first * K, (last - first + 1) * K, K, hv[0], hv[1], hv[2], hv[3], single)
             if noisy:
-                _kick(S, first * K, (last + 1) * K, lsig[level], Z, off[p], n_draw)
+                _kick(S, first * K, (last + 1) * K, lsig[level], Z, off[p], n_draw, single)
             if b < L and last == b - 1:  # layer b - 1 ended its step p - (b - 1), noise included
                 s = p - (b - 1) + 1
                 for c in range(K):
@@ -286,9 +317,10 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
                     Xin[6 * LANES + o + c], Xin[7 * LANES + o + c] = edge[2 * q + 2, c], edge[2 * q + 2, K + c]
             first = b + max(0, q - M + 1)
             last = min(L - 1, b + q)
-            _wave_step(S, G, Xin, Xout, first * K, (last - first + 1) * K, K, hv2[0], hv2[1], hv2[2], hv2[3])
+            _wave_step(S, G, Xin, Xout, first * K, (last - first + 1) * K, K, hv2[0], hv2[1], hv2[2], hv2[3],
+                       single)
             if noisy:
-                _kick(S, first * K, (last + 1) * K, lsig[half[level]], Z, off[m + b - 1 + q], n_draw)
+                _kick(S, first * K, (last + 1) * K, lsig[half[level]], Z, off[m + b - 1 + q], n_draw, single)
             Xin, Xout = Xout, Xin
         if not _finite_lanes(S, NP):
             bad = r
