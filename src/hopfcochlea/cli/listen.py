@@ -145,7 +145,7 @@ def listen(
                                         "(looser is faster: the step grows as rtol^(1/4))")] = 1e-4,
     precision: Annotated[Precision, typer.Option("--precision", case_sensitive=False,
                                                  help="double, or single: float32 lanes for interleaved chains, "
-                                                 "1.6-1.8x faster, rounding to ~1e-7 of the loudest response "
+                                                 "1.3-1.8x faster, rounding to ~1e-7 of the loudest response "
                                                  "(places 60-80 dB below it off by 1e-4 to 7e-3)")] = Precision.double,
     out: Annotated[Path | None, typer.Option("--out", help="netCDF file of the result")] = None,
     plot: Annotated[Path | None, typer.Option("--plot", help="PNG cochleagram")] = None,

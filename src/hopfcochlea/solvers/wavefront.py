@@ -11,7 +11,7 @@ gave the same numbers to the last bit (tested with and without noise, at one rat
 that kernel was removed): the ``listen`` default ran 1.43-1.80x faster, one chain of 100 sections 2.4x.
 
 The lanes are float64, or float32 on request (:data:`LANE_TYPES`), 16 to a vector, with the state's update
-compensated (:func:`_wave_step`): 1.57-1.78x the speed, at a rounding floor of ~1e-7 of the loudest response.
+compensated (:func:`_wave_step`): 1.31-1.78x the speed, at a rounding floor of ~1e-7 of the loudest response.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ from .layered import (
 from .noise import mix, normal_pair, sample_key
 
 #: The lanes' floating-point type by ``Stream``'s ``precision``. "single" (16 lanes a vector instead of 8, the
-#: state's update compensated: :func:`_wave_step`) runs the ``listen`` default 1.57-1.78x faster, but its drives
+#: state's update compensated: :func:`_wave_step`) runs the ``listen`` default 1.31-1.78x faster, but its drives
 #: round to ~1e-7 of the loudest response at every place, which sections 60-80 dB below it show as 1e-4 to 7e-3
 #: of their own envelope whatever the tolerance (docs/numerics.md Sec. 4.7): an option, not the default.
 LANE_TYPES = {"double": np.float64, "single": np.float32}

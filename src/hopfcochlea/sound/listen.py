@@ -16,7 +16,7 @@ model and the input, not by the sample rate: each sample takes ``m = 1, 2, 3, ..
 a CF plus the nonlinear rate ``w_j (|mu_j| + max(s_j, 3 X_j - s_j))``, X_j the larger of ``|u_j|^2`` and
 ``|F_j|^(2/3)``; at most the bound for the declared peak level (``|u_j|^3 <= |F_j|`` along the chain). Layers of
 at least 64 chains may give their apical layers half the steps of the basal ones (docs/numerics.md Sec. 4.7).
-Interleaved chains compute in float64 lanes, or in float32 ones with ``precision="single"`` (1.6-1.8x faster;
+Interleaved chains compute in float64 lanes, or in float32 ones with ``precision="single"`` (1.3-1.8x faster;
 their drives round to ~1e-7 of the loudest response, which places 60-80 dB below it show: ``attrs["arithmetic"]``
 says which ran). ``Stream.process`` carries every state (filter histories, interpolator, integrator,
 decimation), so any chunking equals the one-shot run to round-off (in float32 lanes ~1e-7 of the largest
@@ -73,7 +73,7 @@ class Stream:
     section's forcing (:func:`run`); the same seed gives the same noise in any chunking. ``rtol``: 1e-4 unless
     told (``plan.SOUND_RTOL``: the envelope errors measured at it, and at looser ones, are listed there).
     ``precision``: ``"double"``, or ``"single"`` for float32 lanes in interleaved chains (any other ``feeds`` run
-    in double): 1.57-1.78x faster on the ``listen`` default, but their drives round to ~1e-7 of the loudest
+    in double): 1.31-1.78x faster on the ``listen`` default, but their drives round to ~1e-7 of the loudest
     response at every place, so a place 60-80 dB below it is off by 1e-4 to 7e-3 of its own envelope at any rtol
     (docs/numerics.md Sec. 4.7): for views within ~60 dB.
     """
