@@ -521,3 +521,9 @@ def test_double_lanes_hold_a_steady_tone_deep_in_the_window():
     shown = exact >= 1e-4 * exact.max()
     assert shown[[79, 88]].all()
     assert np.max(np.abs(settled[:, shown] / exact[shown] - 1)) <= 1e-4
+
+
+@pytest.mark.parametrize("bad", ["quad", "Double", 1, None, ["single"]])
+def test_a_bad_precision_is_refused(bad):
+    with pytest.raises(InputError, match="precision: 'double' or 'single'"):
+        Stream(Cochlea.greenwood(6, 200.0, 4000.0, chains=2), FS, precision=bad)

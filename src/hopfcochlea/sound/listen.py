@@ -100,7 +100,7 @@ class Stream:
             raise InputError(f"peak_db: must be finite, got {self.peak_db!r}")
         if not (np.isfinite(self.rtol) and 1e-10 <= self.rtol <= 1e-2):
             raise InputError(f"rtol: must lie in [1e-10, 1e-2], got {self.rtol!r}")
-        if self.precision not in LANE_TYPES:
+        if not isinstance(self.precision, str) or self.precision not in LANE_TYPES:
             raise InputError(f"precision: 'double' or 'single', got {self.precision!r}")
         intensity = noise_intensity(self.noise, self.cochlea.n)
         if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or not 0 <= self.seed < 2**63:
