@@ -45,46 +45,40 @@ def _channel(text: str | None):
 HIGHEST_CF_HZ, HIGHEST_CF_OF_FS = 20000.0, 0.45
 
 
-def _default_high_hz(path: Path) -> float:
-    """``HIGHEST_CF_HZ``, capped at ``HIGHEST_CF_OF_FS`` of the file's rate (its header; an unreadable file is
-    said by the reader later)."""
+def _header_rate(path: Path) -> float | None:
+    """The file's sample rate from its header, or None if it cannot be read (the reader says why later)."""
     import soundfile as sf
 
     try:
-        return min(HIGHEST_CF_HZ, HIGHEST_CF_OF_FS * float(sf.info(str(path)).samplerate))
+        return float(sf.info(str(path)).samplerate)
     except Exception:
-        return HIGHEST_CF_HZ
+        return None
+
+
+def _default_high_hz(rate: float | None) -> float:
+    """``HIGHEST_CF_HZ``, capped at ``HIGHEST_CF_OF_FS`` of the file's sample ``rate`` (None: unknown)."""
+    return HIGHEST_CF_HZ if rate is None else min(HIGHEST_CF_HZ, HIGHEST_CF_OF_FS * rate)
 
 
 #: The lowest CF unless told (Hz), raised to the analytic filter's lower edge where that lies higher.
 LOWEST_CF_HZ = 20.0
 
 
-def _default_low_hz(path: Path) -> float:
-    """``LOWEST_CF_HZ``, or the analytic filter's default lower edge for the file's rate where that is higher
-    (fs / 2000: 22.05 Hz at 44.1 kHz), so that the default cochlea has no CF the filter removes."""
-    import soundfile as sf
-
+def _default_low_hz(rate: float | None) -> float:
+    """``LOWEST_CF_HZ``, or the analytic filter's default lower edge for the file's sample ``rate`` where that is
+    higher (fs / 2000: 22.05 Hz at 44.1 kHz), so that the default cochlea has no CF the filter removes."""
     from ..sound.analytic import default_low_hz
 
-    try:
-        return max(LOWEST_CF_HZ, default_low_hz(float(sf.info(str(path)).samplerate)))
-    except Exception:
-        return LOWEST_CF_HZ
+    return LOWEST_CF_HZ if rate is None else max(LOWEST_CF_HZ, default_low_hz(rate))
 
 
 #: The envelope's default rate: a cochleagram's (1 ms frames), or the file's sample rate if that is lower.
 OUTPUT_RATE_HZ = 1000.0
 
 
-def _default_output_rate(path: Path) -> float | None:
+def _default_output_rate(rate: float | None) -> float | None:
     """``OUTPUT_RATE_HZ``, or None (the full rate) for a file sampled at or below it."""
-    import soundfile as sf
-
-    try:
-        return OUTPUT_RATE_HZ if float(sf.info(str(path)).samplerate) > OUTPUT_RATE_HZ else None
-    except Exception:
-        return OUTPUT_RATE_HZ  # (the reader says what is wrong with the file)
+    return None if rate is not None and rate <= OUTPUT_RATE_HZ else OUTPUT_RATE_HZ
 
 
 def _cochlea(cf_map: CfMap, n: int | None, low_hz: float | None, high_hz: float | None, chains: int | None,
@@ -163,10 +157,12 @@ def listen(
             check_writable(target.parent if str(target.parent) else Path("."))
     if full_rate and output_rate_hz is not None:
         raise InputError("--full-rate and --output-rate-hz: give one of them")
+    rate = _header_rate(path)  # the defaults that follow the file, from one read of its header
     if not full_rate and output_rate_hz is None:
-        output_rate_hz = _default_output_rate(path)
-    cochlea = _cochlea(cf_map, n, low_hz, high_hz, chains, mu, _default_high_hz(path), _default_low_hz(path))
-    capped = high_hz is None and cf_map is not CfMap.paper and _default_high_hz(path) < HIGHEST_CF_HZ
+        output_rate_hz = _default_output_rate(rate)
+    top = _default_high_hz(rate)
+    cochlea = _cochlea(cf_map, n, low_hz, high_hz, chains, mu, top, _default_low_hz(rate))
+    capped = high_hz is None and cf_map is not CfMap.paper and top < HIGHEST_CF_HZ
     res = named(lambda: listen_file(path, cochlea, channel=_channel(channel), level_db=level_db,
                                     full_scale_db=full_scale_db, output_rate_hz=output_rate_hz, out=out,
                                     progress=_long_sound(path), rtol=rtol,
