@@ -48,8 +48,7 @@ def _feed(stream: Stream, samples: np.ndarray, sizes) -> list:
 def _round_off(stream: Stream) -> float:
     """Relative round-off of ``stream``'s lanes: a chunk boundary changes the analytic filter's sums in their last
     bits, which float32 lanes (``precision="single"``) carry as ~1e-7 of the largest response."""
-    single = stream._state["layers"] and stream._state["lanes"].dtype == np.float32
-    return 1e-6 if single else 1e-12
+    return 1e-6 if stream.arithmetic.startswith("float32") else 1e-12
 
 
 def _full(c: Cochlea, w: Waveform, generic: bool) -> np.ndarray:

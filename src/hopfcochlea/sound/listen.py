@@ -185,6 +185,15 @@ class Stream:
         return np.array([b * p // d for b in range(first, first + count + 1)], dtype=np.int64)
 
     @property
+    def arithmetic(self) -> str:
+        """What the integration computes in: float32 lanes only for interleaved chains with ``precision="single"``
+        (any other ``feeds`` take the generic kernel, in float64)."""
+        st = self._state
+        if st["layers"] and st["lanes"].dtype == np.float32:
+            return "float32 lanes, compensated state update (docs/numerics.md Sec. 4.7)"
+        return "float64"
+
+    @property
     def max_steps_per_sample(self) -> int:
         """The steps a sample takes at the declared peak level (the most any sample takes)."""
         return self._state["m"]
@@ -299,9 +308,7 @@ class Stream:
                                                           "compensated)"}), **coords})
         ds.attrs.update(c.attrs(), sample_rate_hz=fs, input=self.input, max_steps_per_sample=st["m"],
                         delay_samples=self.delay_samples, low_hz=self.low_hz, peak_db=self.peak_db,
-                        frequency_units=f"{HZ}, {RAD_S}", rtol=self.rtol,
-                        arithmetic="float32 lanes, compensated state update (docs/numerics.md Sec. 4.7)"
-                        if st["layers"] and st["lanes"].dtype == np.float32 else "float64")
+                        frequency_units=f"{HZ}, {RAD_S}", rtol=self.rtol, arithmetic=self.arithmetic)
         if st["sigma"].size:
             D = st["intensity"]
             ds.attrs.update(noise=D if np.ptp(D) else float(D[0]), seed=int(self.seed),
