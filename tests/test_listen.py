@@ -522,6 +522,18 @@ def test_double_lanes_hold_a_steady_tone_deep_in_the_window():
     assert np.max(np.abs(settled[:, shown] / exact[shown] - 1)) <= 1e-4
 
 
+def test_single_precision_where_the_generic_kernel_runs_says_it_runs_double():
+    """``precision="single"`` only changes the layered kernel's lanes: on a cochlea that is not interleaved chains
+    the stream warns, its attrs say float64, and its numbers are the double run's, bit for bit."""
+    x = Waveform.tone(1000.0, 60.0, 0.02, FS).samples
+    with pytest.warns(UserWarning, match="precision='single' needs interleaved chains"):
+        single = Stream(_tree(), FS, peak_db=70.0, precision="single")
+    out = single.process(x)
+    assert out.attrs["arithmetic"] == "float64"
+    ref = Stream(_tree(), FS, peak_db=70.0).process(x)
+    assert np.array_equal(out.response.values, ref.response.values)
+
+
 @pytest.mark.parametrize("bad", ["quad", "Double", 1, None, ["single"]])
 def test_a_bad_precision_is_refused(bad):
     with pytest.raises(InputError, match="precision: 'double' or 'single'"):

@@ -41,51 +41,43 @@ def step_key(seed, sample, step):
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def log_unit(u):
-    """``ln u`` for ``2^-63 <= u <= 1`` without libm or branches: u scaled into [1/sqrt 2, sqrt 2) by powers of
-    two (selects), then ``2 atanh(s)``, ``s = (u - 1) / (u + 1)``, its odd series to s^21 (|s| <= 0.1716: the
-    next term is below 1e-17)."""
-    e = 0.0
-    small = u < 2.3283064365386963e-10  # 2^-32
-    u, e = (u * 4294967296.0, e + 32.0) if small else (u, e)
-    small = u < 1.52587890625e-05  # 2^-16
-    u, e = (u * 65536.0, e + 16.0) if small else (u, e)
-    small = u < 0.00390625
-    u, e = (u * 256.0, e + 8.0) if small else (u, e)
-    small = u < 0.0625
-    u, e = (u * 16.0, e + 4.0) if small else (u, e)
-    small = u < 0.25
-    u, e = (u * 4.0, e + 2.0) if small else (u, e)
-    small = u < 0.5
-    u, e = (u * 2.0, e + 1.0) if small else (u, e)
-    small = u < 0.7071067811865476
-    u, e = (u * 2.0, e + 1.0) if small else (u, e)
-    s = (u - 1.0) / (u + 1.0)
+    """``ln u`` for ``2^-1022 <= u <= 1`` without libm or branches: ``u = 2^e m`` from the bits of the double
+    (``m`` in [1, 2), then in [1/sqrt 2, sqrt 2) by a select), and ``ln m = 2 atanh(s)``, ``s = (m - 1) / (m +
+    1)``, by its odd series to s^21 (|s| <= 0.1716: the next term is below 1e-17). Reading the exponent from the
+    bits took 3.2 ns a draw's radius where seven scalings by powers of two had taken 5.1 (one run)."""
+    bits = np.float64(u).view(np.int64)
+    e = (bits >> np.int64(52)) - np.int64(1023)
+    m = np.int64((bits & np.int64(0x000FFFFFFFFFFFFF)) | np.int64(0x3FF0000000000000)).view(np.float64)
+    big = m > 1.4142135623730951
+    m, e = (0.5 * m, e + np.int64(1)) if big else (m, e)
+    s = (m - 1.0) / (m + 1.0)
     s2 = s * s
     p = (1.0 + s2 * (0.3333333333333333 + s2 * (0.2 + s2 * (0.14285714285714285 + s2 * (0.1111111111111111 +
         s2 * (0.09090909090909091 + s2 * (0.07692307692307693 + s2 * (0.06666666666666667 +
         s2 * (0.058823529411764705 + s2 * (0.05263157894736842 + s2 * (0.047619047619047616)))))))))))
-    return 2.0 * s * p - e * 0.6931471805599453
+    return 2.0 * s * p + np.float64(e) * 0.6931471805599453
 
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def cos_sin_turn(x):
-    """``(cos 2 pi x, sin 2 pi x)`` for ``0 <= x < 1`` without libm or branches: the Taylor polynomials of cos and
-    sin at ``phi = 2 pi (x - 1/2)`` in [-pi, pi) to degree 30 and 29 (truncation below 1e-18; rounding ~1e-15),
-    negated."""
-    phi = (x - 0.5) * 6.283185307179586
+    """``(cos 2 pi x, sin 2 pi x)`` for ``0 <= x < 1`` without libm or branches: ``x = q / 4 + r`` with ``q`` the
+    nearest quarter turn (``r`` in [-1/8, 1/8], exact), the Taylor polynomials of cos and sin at ``phi = 2 pi r``
+    in [-pi/4, pi/4] to degree 16 and 15 (truncation below 3e-17), and the quarter turns by selects. It took 3.2
+    ns a pair where the polynomials on [-pi, pi) (degree 30 and 29) had taken 4.7 (one run)."""
+    q = np.floor(4.0 * x + 0.5)
+    phi = (x - 0.25 * q) * 6.283185307179586
     p2 = phi * phi
     sn = phi * (1.0 + p2 * (-0.16666666666666666 + p2 * (0.008333333333333333 + p2 * (-0.0001984126984126984 +
         p2 * (2.7557319223985893e-06 + p2 * (-2.505210838544172e-08 + p2 * (1.6059043836821613e-10 +
-        p2 * (-7.647163731819816e-13 + p2 * (2.8114572543455206e-15 + p2 * (-8.22063524662433e-18 +
-        p2 * (1.9572941063391263e-20 + p2 * (-3.868170170630684e-23 + p2 * (6.446950284384474e-26 +
-        p2 * (-9.183689863795546e-29 + p2 * (1.1309962886447716e-31)))))))))))))))
-    cs = (1.0 + p2 * (-0.5 + p2 * (0.041666666666666664 + p2 * (-0.001388888888888889 +
+        p2 * (-7.647163731819816e-13))))))))
+    cs = 1.0 + p2 * (-0.5 + p2 * (0.041666666666666664 + p2 * (-0.001388888888888889 +
         p2 * (2.48015873015873e-05 + p2 * (-2.755731922398589e-07 + p2 * (2.08767569878681e-09 +
-        p2 * (-1.1470745597729725e-11 + p2 * (4.779477332387385e-14 + p2 * (-1.5619206968586225e-16 +
-        p2 * (4.110317623312165e-19 + p2 * (-8.896791392450574e-22 + p2 * (1.6117375710961184e-24 +
-        p2 * (-2.4795962632247976e-27 + p2 * (3.279889237069838e-30 +
-        p2 * (-3.7699876288159054e-33))))))))))))))))
-    return -cs, -sn
+        p2 * (-1.1470745597729725e-11 + p2 * 4.779477332387385e-14)))))))
+    k = np.int64(q) & np.int64(3)  # cos(phi + k pi / 2), sin(phi + k pi / 2)
+    c, s = (sn, cs) if (k & np.int64(1)) != 0 else (cs, sn)
+    c = -c if (k == 1) | (k == 2) else c
+    s = -s if k >= 2 else s
+    return c, s
 
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")

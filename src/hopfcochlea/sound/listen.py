@@ -144,6 +144,10 @@ class Stream:
         layers = layer_width(self.cochlea.feeds)
         if layers and not wavefront_fits(self.cochlea.n, layers):  # beyond the vectorised kernel's rows
             layers = 0
+        if self.precision == "single" and not layers:  # (attrs["arithmetic"] says so too; a user asked otherwise)
+            warnings.warn("Stream: precision='single' needs interleaved chains that fit the layered kernel; this "
+                          f"cochlea ({self.cochlea.n} oscillators) is not, or has too many lanes, and runs the "
+                          "generic kernel in float64", UserWarning, stacklevel=3)
         sigma = (noise_scales(w, self.cochlea.mu, intensity, 1.0 / (fs * steps)) if np.any(intensity > 0)
                  else np.empty((0, 0)))
         D = 0 if analytic is None else analytic.delay
