@@ -161,8 +161,8 @@ def test_the_draws_are_box_muller_of_splitmix_keys():
 
     np.testing.assert_allclose(logs(u), np.log(u), rtol=5e-16, atol=5e-16)
     c, s = turns(x)
-    np.testing.assert_allclose(c, np.cos(2 * np.pi * x), rtol=0, atol=2e-15)
-    np.testing.assert_allclose(s, np.sin(2 * np.pi * x), rtol=0, atol=2e-15)
+    np.testing.assert_allclose(c, np.cos(2 * np.pi * x), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(s, np.sin(2 * np.pi * x), rtol=0, atol=1e-15)
 
     M = (1 << 64) - 1
 

@@ -4,7 +4,7 @@ The draws are counter-based: the pair of standard normals of (seed, input sample
 a function of those four integers (SplitMix64 of the counters, then Box-Muller), so the noise of every step is
 fixed by where it is, not by how the sound was chunked or which kernel ran it. Box-Muller's logarithm and sine and
 cosine are written as polynomials in arithmetic that vectorises (no libm call, no branch): the draws of a layer's
-lanes then run in vector instructions (``wavefront._draw``), within 2.3e-15 of the libm values (tested).
+lanes then run in vector instructions (``wavefront._draw``), within 7.2e-16 of the libm values (tested).
 """
 
 from __future__ import annotations
@@ -44,7 +44,8 @@ def log_unit(u):
     """``ln u`` for ``2^-1022 <= u <= 1`` without libm or branches: ``u = 2^e m`` from the bits of the double
     (``m`` in [1, 2), then in [1/sqrt 2, sqrt 2) by a select), and ``ln m = 2 atanh(s)``, ``s = (m - 1) / (m +
     1)``, by its odd series to s^21 (|s| <= 0.1716: the next term is below 1e-17). Reading the exponent from the
-    bits took 3.2 ns a draw's radius where seven scalings by powers of two had taken 5.1 (one run)."""
+    bits, instead of seven selects of powers of two, made a draw 1.3x faster with the cosine and sine below
+    (docs/numerics.md Sec. 4.9)."""
     bits = np.float64(u).view(np.int64)
     e = (bits >> np.int64(52)) - np.int64(1023)
     m = np.int64((bits & np.int64(0x000FFFFFFFFFFFFF)) | np.int64(0x3FF0000000000000)).view(np.float64)
@@ -62,8 +63,8 @@ def log_unit(u):
 def cos_sin_turn(x):
     """``(cos 2 pi x, sin 2 pi x)`` for ``0 <= x < 1`` without libm or branches: ``x = q / 4 + r`` with ``q`` the
     nearest quarter turn (``r`` in [-1/8, 1/8], exact), the Taylor polynomials of cos and sin at ``phi = 2 pi r``
-    in [-pi/4, pi/4] to degree 16 and 15 (truncation below 3e-17), and the quarter turns by selects. It took 3.2
-    ns a pair where the polynomials on [-pi, pi) (degree 30 and 29) had taken 4.7 (one run)."""
+    in [-pi/4, pi/4] to degree 16 and 15 (truncation below 3e-17), and the quarter turns by selects, instead of
+    polynomials of degree 30 and 29 on [-pi, pi)."""
     q = np.floor(4.0 * x + 0.5)
     phi = (x - 0.25 * q) * 6.283185307179586
     p2 = phi * phi
