@@ -7,8 +7,8 @@ the noise before the timing; envelope decimated to 1050 Hz) on 44.1 kHz white no
 chain (N = 10) and Greenwood cochleae of N = 100, 300, 1000 channels as N/10 interleaved chains, the scaling
 exponent in N, the saturated single 100-section chain as a stress figure, the generic kernel on the 100-channel
 cochlea as the same run's baseline, the same cochlea with float32 lanes, with its full-rate response, at rtol =
-5e-4, 1e-3 and 1e-2 and with noise, every row with its envelope error against an rtol = 1e-7 run, and
-the peak memory of a 10x longer input with decimated output (fresh processes): through ``Stream`` and through
+5e-4, 1e-3 and 1e-2, at 5e-4 with float32 lanes, and with noise, every row with its envelope error against an
+rtol = 1e-7 run; the accuracy table over six sounds (within 80 and 60 dB of the loudest); and the peak memory of a 10x longer input with decimated output (fresh processes): through ``Stream`` and through
 ``hopfcochlea listen`` on a WAV file, writing the netCDF file and the cochleagram.
 """
 
@@ -106,23 +106,26 @@ SOUNDS = {
 #: Oscillators counted in the envelope error: those within the cochleagram's 80 dB of the loudest (a response
 #: 120 dB down, where the relative error of any integrator grows, is not what a person looks at).
 SHOWN_DB = 80.0
+#: The narrower window the accuracy table also gives: a cochleagram shown over 60 dB.
+VIEW_DB = 60.0
 
 
-def worst_error(envelope: np.ndarray, reference: np.ndarray) -> float:
-    """The worst oscillator's RMS envelope error relative to its own RMS, over the oscillators within ``SHOWN_DB``
-    of the loudest (``reference``: time x oscillator, the rtol = 1e-7 run)."""
+def worst_error(envelope: np.ndarray, reference: np.ndarray, window_db: float = SHOWN_DB) -> float:
+    """The worst oscillator's RMS envelope error relative to its own RMS, over the oscillators within
+    ``window_db`` of the loudest (``reference``: time x oscillator, the rtol = 1e-7 run)."""
     rms = np.sqrt(np.mean(reference**2, axis=0))
-    shown = rms >= rms.max() * 10 ** (-SHOWN_DB / 20)
+    shown = rms >= rms.max() * 10 ** (-window_db / 20)
     return float((np.sqrt(np.mean((envelope - reference) ** 2, axis=0))[shown] / rms[shown]).max())
 
 
-def envelope_errors(cochlea: hc.Cochlea, rtols: tuple[float, ...]) -> list[tuple[str, float, float, float]]:
-    """(sound, rtol, :func:`worst_error`, real-time factor) against an rtol = 1e-7 run of the same integrator;
-    the envelope at 1050 Hz."""
+def envelope_errors(cochlea: hc.Cochlea, settings: tuple[tuple[float, str], ...]
+                    ) -> list[tuple[str, float, str, float, float, float]]:
+    """(sound, rtol, precision, :func:`worst_error` within ``SHOWN_DB`` and within ``VIEW_DB``, real-time factor)
+    for each (rtol, precision) of ``settings``, against an rtol = 1e-7 run in float64; the envelope at 1050 Hz."""
     from hopfcochlea.sound.listen import peak_db
 
-    def envelope(w, rtol):
-        s = Stream(cochlea, FS, peak_db=peak_db(w), output_rate_hz=1050.0, rtol=rtol)
+    def envelope(w, rtol, precision="double"):
+        s = Stream(cochlea, FS, peak_db=peak_db(w), output_rate_hz=1050.0, rtol=rtol, precision=precision)
         t = time.perf_counter()
         e = np.concatenate([s.process(w.samples).envelope.values, s.finish().envelope.values])
         return e, w.duration_s / (time.perf_counter() - t)
@@ -131,9 +134,9 @@ def envelope_errors(cochlea: hc.Cochlea, rtols: tuple[float, ...]) -> list[tuple
     for name, make in SOUNDS.items():
         w = make()
         ref, _ = envelope(w, 1e-7)
-        for rtol in rtols:
-            e, r = envelope(w, rtol)
-            out.append((name, rtol, worst_error(e, ref), r))
+        for rtol, precision in settings:
+            e, r = envelope(w, rtol, precision)
+            out.append((name, rtol, precision, worst_error(e, ref), worst_error(e, ref, VIEW_DB), r))
     return out
 
 
@@ -173,13 +176,15 @@ def main() -> None:
                      *rtf(default, opts.seconds, output_rate_hz=None, error=True)))
         for rtol in (5e-4, 1e-3, 1e-2):
             rows.append((f"N = 100 (10 chains), rtol = {rtol:g}", *rtf(default, opts.seconds, rtol=rtol, error=True)))
+        rows.append(("N = 100 (10 chains), rtol = 5e-4, precision = 'single' (views within 60 dB: the accuracy table)",
+                     *rtf(default, opts.seconds, rtol=5e-4, error=True, precision="single")))
         rows.append(("N = 100 (10 chains), noise = 1e-9 (the draws: ~1200 pairs a sample; no pathwise reference)",
                      *rtf(default, opts.seconds, noise=1e-9)))
     expo = np.polyfit(np.log(ns[1:]), np.log(times[1:]), 1)[0]
     print(f"44.1 kHz white noise at 70 dB SPL, {opts.seconds:g} s per measurement after {PRIME_S:g} s\n")
     print(f"| cochlea | real-time factor | mean steps per sample | ns per channel-sample | of CARFAC's "
           f"throughput | envelope error (within {SHOWN_DB:g} dB, against rtol = 1e-7) |\n|---|---|---|---|---|---|")
-    for (name, r, m, e), n in zip(rows, [*ns, 100, 100, 100, 100, 100, 100, 100, 100], strict=True):
+    for (name, r, m, e), n in zip(rows, [*ns, 100, 100, 100, 100, 100, 100, 100, 100, 100], strict=True):
         per = 1e9 / (r * FS * n)
         err = "-" if np.isnan(e) else f"{e:.2e}"
         print(f"| {name} | {r:.3g}x | {m:.3g} | {per:.3g} | {CARFAC_NS_PER_CHANNEL_SAMPLE / per:.3f} | {err} |")
@@ -192,13 +197,16 @@ def main() -> None:
         quiet = rtf(paper, 60.0, fs=16000.0, level_db=60.0, repeats=1)[0]
     print(f"\n60 s of 60 dB SPL noise through the paper chain at 16 kHz with noise = 1e-9 (a noisy emission's "
           f"spectrum): {60 / noisy:.1f} s; without noise {60 / quiet:.1f} s ({quiet / noisy:.2f}x)")
-    print(f"\nworst oscillator's RMS envelope error (within {SHOWN_DB:g} dB of the loudest) against rtol = 1e-7, the "
-          "listen default cochlea (100 Greenwood channels up to 0.45 fs, 10 chains), 0.3 s sounds\n")
-    print("| sound | rtol | envelope error | real-time factor |\n|---|---|---|---|")
+    print(f"\nworst oscillator's RMS envelope error (within {SHOWN_DB:g} and {VIEW_DB:g} dB of the loudest) against "
+          "rtol = 1e-7 in float64, the listen default cochlea (100 Greenwood channels up to 0.45 fs, 10 chains), "
+          "0.3 s sounds\n")
+    print(f"| sound | rtol | precision | envelope error within {SHOWN_DB:g} dB | within {VIEW_DB:g} dB | real-time "
+          "factor |\n|---|---|---|---|---|---|")
+    settings = ((SOUND_RTOL, "double"), (5e-4, "double"), (1e-3, "double"), (1e-2, "double"), (5e-4, "single"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for name, rtol, err, r in envelope_errors(default, (SOUND_RTOL, 5e-4, 1e-3, 1e-2)):
-            print(f"| {name} | {rtol:g} | {err:.2e} | {r:.3g}x |")
+        for name, rtol, precision, err, view, r in envelope_errors(default, settings):
+            print(f"| {name} | {rtol:g} | {precision} | {err:.2e} | {view:.2e} | {r:.3g}x |")
     print(f"\ncompute time ~ N^{expo:.2f} (N = 100-1000)")
     rss = [peak_rss(MEMORY.format(reps=k)) for k in (1, 10)]
     print(f"peak RSS, 1 s vs 10 s of input (paper chain, decimated output): {rss[0] / 1024:.0f} MiB vs "
