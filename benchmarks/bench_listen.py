@@ -8,7 +8,8 @@ chain (N = 10) and Greenwood cochleae of N = 100, 300, 1000 channels as N/10 int
 exponent in N, the saturated single 100-section chain as a stress figure, the generic kernel on the 100-channel
 cochlea as the same run's baseline, the same cochlea with float32 lanes, with its full-rate response, at rtol =
 5e-4, 1e-3 and 1e-2, at 5e-4 with float32 lanes, and with noise, every row with its envelope error against an
-rtol = 1e-7 run; the accuracy table over six sounds (within 80 and 60 dB of the loudest); and the peak memory of a 10x longer input with decimated output (fresh processes): through ``Stream`` and through
+rtol = 1e-7 run; the accuracy table over six sounds (within 80 and 60 dB of the loudest); and the peak
+memory of a 10x longer input with decimated output (fresh processes): through ``Stream`` and through
 ``hopfcochlea listen`` on a WAV file, writing the netCDF file and the cochleagram.
 """
 
