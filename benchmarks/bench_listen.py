@@ -3,14 +3,15 @@
     python benchmarks/bench_listen.py [--seconds 1.0]
 
 Real-time factor (seconds of audio per second of compute, one process, best of 3; each stream primed with 0.5 s of
-the noise before the timing; envelope decimated to 1050 Hz) on 44.1 kHz white noise at 70 dB SPL for the paper
-chain (N = 10) and Greenwood cochleae of N = 100, 300, 1000 channels as N/10 interleaved chains, the scaling
-exponent in N, the saturated single 100-section chain as a stress figure, the generic kernel on the 100-channel
-cochlea as the same run's baseline, the same cochlea with float32 lanes, with its full-rate response, at rtol =
-5e-4, 1e-3 and 1e-2, at 5e-4 with float32 lanes, and with noise, every row with its envelope error against an
-rtol = 1e-7 run; the accuracy table over six sounds (within 80 and 60 dB of the loudest); and the peak
-memory of a 10x longer input with decimated output (fresh processes): through ``Stream`` and through
-``hopfcochlea listen`` on a WAV file, writing the netCDF file and the cochleagram.
+the noise before the timing; envelope decimated to 1050 Hz) on 44.1 kHz white noise at 70 dB SPL for the paper chain
+(N = 10) and Greenwood cochleae of N = 100, 300, 1000 channels as N/10 interleaved chains, the scaling exponent in
+N, the saturated single 100-section chain as a stress figure, the generic kernel on the 100-channel cochlea as the
+same run's baseline, the same cochlea in float64 lanes (``precision="auto"``, the default, takes float32 lanes for
+these envelopes in 1050 Hz frames), with its full-rate response (float64), at rtol = 5e-4, 1e-3 and 1e-2, and with
+noise, every row with its envelope error against an rtol = 1e-7 float64 run; the accuracy table over six sounds
+(within 80 and 60 dB of the loudest); and the peak memory of a 10x longer input with decimated output (fresh
+processes): through ``Stream`` and through ``hopfcochlea listen`` on a WAV file, writing the netCDF file and the
+cochleagram.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ PRIME_S = 0.5
 def rtf(cochlea: hc.Cochlea, seconds: float, generic: bool = False, repeats: int = 3, rtol: float = 1e-4,
         output_rate_hz: float | None = 1050.0, noise: float = 0.0,
         fs: float = FS, level_db: float = 70.0, error: bool = False,
-        precision: str = "double") -> tuple[float, float, float]:
+        precision: str = "auto") -> tuple[float, float, float]:
     """Seconds of audio per second of compute, the best of ``repeats`` runs (the shared machine only ever slows a
     run down), the mean steps per sample of the timed part, and (``error``) the worst oscillator's RMS envelope
     error of the timed part against an rtol = 1e-7 run of the same sound (:func:`worst_error`; NaN otherwise, and
@@ -48,7 +49,7 @@ def rtf(cochlea: hc.Cochlea, seconds: float, generic: bool = False, repeats: int
     also compiles), then times the next ``seconds``. ``generic``: the complex-valued kernel of ``solvers.chain``
     even where the cochlea is layered chains (the baseline of ``solvers.wavefront``); ``precision``:
     ``Stream``'s (the reference run is double). The envelope is decimated to
-    ``output_rate_hz`` (None: the full-rate complex response, ``listen``'s default)."""
+    ``output_rate_hz`` (None: the full-rate complex response)."""
     w = hc.Waveform.noise(level_db, PRIME_S + seconds, fs, seed=0)
     n0 = int(PRIME_S * fs)
     peak = float(20 * np.log10(np.abs(w.samples).max() / 1e-4)) + 6.0
@@ -125,7 +126,7 @@ def envelope_errors(cochlea: hc.Cochlea, settings: tuple[tuple[float, str], ...]
     for each (rtol, precision) of ``settings``, against an rtol = 1e-7 run in float64; the envelope at 1050 Hz."""
     from hopfcochlea.sound.listen import peak_db
 
-    def envelope(w, rtol, precision="double"):
+    def envelope(w, rtol, precision="auto"):
         s = Stream(cochlea, FS, peak_db=peak_db(w), output_rate_hz=1050.0, rtol=rtol, precision=precision)
         t = time.perf_counter()
         e = np.concatenate([s.process(w.samples).envelope.values, s.finish().envelope.values])
@@ -171,21 +172,19 @@ def main() -> None:
         default = hc.Cochlea.greenwood(100, chains=10, high_hz=0.45 * FS)  # the listen default at 44.1 kHz
         rows.append(("N = 100 (10 chains), the generic complex-valued kernel (baseline, same run)",
                      *rtf(default, opts.seconds, generic=True, error=True)))
-        rows.append(("N = 100 (10 chains), precision = 'single' (float32 lanes)",
-                     *rtf(default, opts.seconds, error=True, precision="single")))
+        rows.append(("N = 100 (10 chains), precision = 'double' (float64 lanes, as for the full-rate response)",
+                     *rtf(default, opts.seconds, error=True, precision="double")))
         rows.append(("N = 100 (10 chains), full-rate complex response (no decimation)",
                      *rtf(default, opts.seconds, output_rate_hz=None, error=True)))
         for rtol in (5e-4, 1e-3, 1e-2):
             rows.append((f"N = 100 (10 chains), rtol = {rtol:g}", *rtf(default, opts.seconds, rtol=rtol, error=True)))
-        rows.append(("N = 100 (10 chains), rtol = 5e-4, precision = 'single' (views within 60 dB: the accuracy table)",
-                     *rtf(default, opts.seconds, rtol=5e-4, error=True, precision="single")))
         rows.append(("N = 100 (10 chains), noise = 1e-9 (the draws: ~1200 pairs a sample; no pathwise reference)",
                      *rtf(default, opts.seconds, noise=1e-9)))
     expo = np.polyfit(np.log(ns[1:]), np.log(times[1:]), 1)[0]
     print(f"44.1 kHz white noise at 70 dB SPL, {opts.seconds:g} s per measurement after {PRIME_S:g} s\n")
     print(f"| cochlea | real-time factor | mean steps per sample | ns per channel-sample | of CARFAC's "
           f"throughput | envelope error (within {SHOWN_DB:g} dB, against rtol = 1e-7) |\n|---|---|---|---|---|---|")
-    for (name, r, m, e), n in zip(rows, [*ns, 100, 100, 100, 100, 100, 100, 100, 100, 100], strict=True):
+    for (name, r, m, e), n in zip(rows, [*ns, 100, 100, 100, 100, 100, 100, 100, 100], strict=True):
         per = 1e9 / (r * FS * n)
         err = "-" if np.isnan(e) else f"{e:.2e}"
         print(f"| {name} | {r:.3g}x | {m:.3g} | {per:.3g} | {CARFAC_NS_PER_CHANNEL_SAMPLE / per:.3f} | {err} |")
@@ -203,7 +202,7 @@ def main() -> None:
           "0.3 s sounds\n")
     print(f"| sound | rtol | precision | envelope error within {SHOWN_DB:g} dB | within {VIEW_DB:g} dB | real-time "
           "factor |\n|---|---|---|---|---|---|")
-    settings = ((SOUND_RTOL, "double"), (5e-4, "double"), (1e-3, "double"), (1e-2, "double"), (5e-4, "single"))
+    settings = ((SOUND_RTOL, "auto"), (SOUND_RTOL, "double"), (5e-4, "auto"), (1e-3, "auto"), (1e-2, "auto"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for name, rtol, precision, err, view, r in envelope_errors(default, settings):

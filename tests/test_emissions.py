@@ -467,3 +467,15 @@ def test_an_emitter_below_an_emission_that_does_not_entrain_it():
         m = round((float(ds.component_hz[row]) - 1000.0) / (f_e - 1000.0))
         got = np.abs(np.mean(z * np.exp(-1j * m * om * t), axis=1))
         np.testing.assert_allclose(ds.amplitude.values[row], got, rtol=0, atol=1e-6 * top)
+
+
+def test_spontaneous_options_that_need_noise_are_refused_without_it(capsys):
+    """``--duration-s`` and ``--seed`` set the noisy spectrum: without ``--noise`` they would do nothing, so they
+    are refused (exit 2, one line); a negative scalar noise is named as typed, not as one value per section."""
+    from .test_cli_io import run
+
+    for extra in (["--duration-s", "2"], ["--seed", "3"]):
+        code, out, err = run(["spontaneous", "--mu-at", "5=0.02", *extra], capsys)
+        assert code == 2 and f"{extra[0]}: only with --noise" in err and len(err.strip().splitlines()) == 1
+    code, out, err = run(["spontaneous", "--mu-at", "5=0.02", "--noise", "-1"], capsys)
+    assert code == 2 and "got -1.0" in err

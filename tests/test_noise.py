@@ -185,3 +185,19 @@ def test_the_draws_are_box_muller_of_splitmix_keys():
     d = np.array(draws)
     assert abs(d.mean()) < 4 / np.sqrt(d.size) and abs(d.var() - 1) < 4 * np.sqrt(2 / d.size)
     assert abs(np.corrcoef(d[::2], d[1::2])[0, 1]) < 4 / np.sqrt(d.size / 2)
+
+
+def test_strong_noise_sets_the_step_plan_whatever_the_declared_peak():
+    """Silence and strong noise (w D / mu^2 = 1000): a section's |z|^2 is then a Gaussian of mean mu and standard
+    deviation sqrt(w D) cut at 0 (docs/numerics.md Sec. 4.9), far above the declared peak's bound, which used to
+    cap the steps at 8.0 a sample (the result 10.5 % off in E|z|^2 instead of 7.2 %, and depending on peak_db).
+    The plan's cap now includes 5 sqrt(w D): the steps follow the noise-driven state, the same for any peak_db."""
+    w, mu = 2 * np.pi * 1000.0, 0.05
+    c = hc.Cochlea(cf_rad_s=[w] * 4, mu=mu, feeds=[-1] * 4)
+    x = np.zeros(1600)
+    out = {}
+    for peak in (-50.0, 140.0):
+        s = Stream(c, 16000.0, peak_db=peak, noise=1000 * mu**2 / w, seed=11)
+        out[peak] = (np.concatenate([s.process(x).response.values, s.finish().response.values]), s.steps_per_sample)
+    assert out[-50.0][1] == out[140.0][1] > 10
+    assert np.array_equal(out[-50.0][0], out[140.0][0])

@@ -46,9 +46,11 @@ def _source(cochlea, oscillator: int | None) -> int:
 def spontaneous(model: ModelOptions, as_json: JSON_OPT = False, out: OUT_OPT = None,
                 noise: Annotated[float | None, typer.Option("--noise", help="noise intensity D in every section's "
                                                             "forcing: also the noisy emission spectrum")] = None,
-                duration_s: Annotated[float, typer.Option("--duration-s", help="seconds of noisy silence for the "
-                                                          "spectrum (with --noise)")] = 10.0,
-                seed: Annotated[int, typer.Option("--seed", help="the noise's seed")] = 0) -> None:
+                duration_s: Annotated[float | None, typer.Option("--duration-s", help="seconds of noisy silence "
+                                                                 "for the spectrum (with --noise; 10 unless "
+                                                                 "told)")] = None,
+                seed: Annotated[int | None, typer.Option("--seed", help="the noise's seed (with --noise; 0 unless "
+                                                         "told)")] = None) -> None:
     """The unforced cochlea's emissions: each emitting section's line at its CF, sqrt(mu) there, and the locked
     cascade it drives below it; with --noise, the noisy spectrum (psd in the .nc) and each line's peak."""
     from ..protocols.emissions import plot_spontaneous
@@ -56,6 +58,10 @@ def spontaneous(model: ModelOptions, as_json: JSON_OPT = False, out: OUT_OPT = N
     from ..status import Status
 
     cochlea = model.cochlea()
+    if noise is None and (duration_s is not None or seed is not None):  # an option that would do nothing
+        raise InputError(f"{'--duration-s' if duration_s is not None else '--seed'}: only with --noise (the noisy "
+                         "spectrum); without it the emissions are the exact unforced state")
+    duration_s, seed = 10.0 if duration_s is None else duration_s, 0 if seed is None else seed
     if noise is not None:  # the arguments first: a bad one makes no --out folder
         named(lambda: _check_noise(cochlea, noise, duration_s, seed),
               {"noise": "--noise", "duration_s": "--duration-s", "seed": "--seed"})

@@ -20,6 +20,7 @@ class CfMap(StrEnum):
 
 
 class Precision(StrEnum):
+    auto = "auto"
     double = "double"
     single = "single"
 
@@ -138,9 +139,12 @@ def listen(
     rtol: Annotated[float, typer.Option("--rtol", help="relative tolerance of the integration, 1e-10..1e-2 "
                                         "(looser is faster: the step grows as rtol^(1/4))")] = 1e-4,
     precision: Annotated[Precision, typer.Option("--precision", case_sensitive=False,
-                                                 help="double, or single: float32 lanes for interleaved chains, "
-                                                 "1.3-1.8x faster, rounding to ~1e-7 of the loudest response "
-                                                 "(places 60-80 dB below it off by 1e-4 to 7e-3)")] = Precision.double,
+                                                 help="auto (float32 lanes for an envelope in frames of 32 "
+                                                 "samples or more, else double), double, or single: float32 "
+                                                 "lanes for interleaved chains, 1.3-1.8x faster, rounding to "
+                                                 "~1e-7 of the loudest response (at full rate places 60-80 dB "
+                                                 "below it off by 1e-4 to 7e-3; in such frames below 1e-4)")
+                           ] = Precision.auto,
     out: Annotated[Path | None, typer.Option("--out", help="netCDF file of the result")] = None,
     plot: Annotated[Path | None, typer.Option("--plot", help="PNG cochleagram")] = None,
     as_json: JSON_OPT = False,
@@ -181,9 +185,10 @@ def listen(
               "cf_hz_range": [float(cochlea.cf_hz.min()), float(cochlea.cf_hz.max())],
               "max_steps_per_sample": res.max_steps_per_sample, "steps_per_sample": res.steps_per_sample,
               "rtol": res.rtol, "arithmetic": res.arithmetic, "peak_envelope": peak_env.tolist(),
-              "peak_envelope_db": (20 * np.log10(np.maximum(peak_env, 1e-300) / 1e-4)).tolist(),
+              # null where an oscillator never moved (silence): no dB value exists, and JSON has no -inf
+              "peak_envelope_db": [float(20 * np.log10(e / 1e-4)) if e > 0 else None for e in peak_env],
               "units": {"peak_envelope": "input amplitude units (0 dB SPL = 1e-4)",
-                        "peak_envelope_db": "dB re 1e-4", "input_level_db": "dB SPL, the RMS of the whole file "
+                        "peak_envelope_db": "dB re 1e-4 (null: zero)", "input_level_db": "dB SPL, the RMS of the whole file "
                         "(ramps and silence included) as a sine's", "input_active_level_db": "dB SPL, the same over "
                         "the 10 ms blocks within 10 dB of the loudest", "duration_s": "s", "sample_rate_hz": "Hz",
                         "cf_hz_range": "Hz"},
@@ -196,8 +201,9 @@ def listen(
                    f"oscillators ({record['cf_hz_range'][0]:.4g}-{record['cf_hz_range'][1]:.4g} Hz"
                    f"{', the highest 0.45 of the sample rate' if capped else ''}), "
                    f"{res.steps_per_sample:.2f} steps per sample (at most {res.max_steps_per_sample}) at rtol "
-                   f"{res.rtol:g} in {res.arithmetic.split(' (')[0]}; peak envelope "
-                   f"{max(record['peak_envelope_db']):.1f} dB re 1e-4")
+                   f"{res.rtol:g} in {res.arithmetic.split(' (')[0]}; "
+                   + (f"largest peak envelope {20 * np.log10(peak_env.max() / 1e-4):.1f} dB re 1e-4"
+                      if peak_env.max() > 0 else "every envelope zero (silence)"))
         for p in written:
             typer.echo(f"wrote {p}")
 

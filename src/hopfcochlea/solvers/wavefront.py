@@ -10,7 +10,7 @@ m + L - 1 times a sample instead of m L. It replaced a kernel that looped over o
 gave the same numbers to the last bit (tested with and without noise, at one rate and with slower layers, before
 that kernel was removed): the ``listen`` default ran 1.43-1.80x faster, one chain of 100 sections 2.4x.
 
-The lanes are float64, or float32 on request (:data:`LANE_TYPES`), 16 to a vector, with the state's update
+The lanes are float64, or float32 (:data:`LANE_TYPES`), 16 to a vector, with the state's update
 compensated (:func:`_wave_step`): 1.31-1.78x the speed, at a rounding floor of ~1e-7 of the loudest response.
 """
 
@@ -45,8 +45,9 @@ from .noise import mix, normal_pair, sample_key
 
 #: The lanes' floating-point type by ``Stream``'s ``precision``. "single" (16 lanes a vector instead of 8, the
 #: state's update compensated: :func:`_wave_step`) runs the ``listen`` default 1.31-1.78x faster, but its drives
-#: round to ~1e-7 of the loudest response at every place, which sections 60-80 dB below it show as 1e-4 to 7e-3
-#: of their own envelope whatever the tolerance (docs/numerics.md Sec. 4.7): an option, not the default.
+#: round to ~1e-7 of the loudest response at every place, which sections 60-80 dB below it show in the full-rate
+#: response as 1e-4 to 7e-3 of their own envelope whatever the tolerance; block RMS over 32 samples or more
+#: averages it below 1e-4, where ``precision="auto"`` (the default) takes float32 (docs/numerics.md Sec. 4.7).
 LANE_TYPES = {"double": np.float64, "single": np.float32}
 
 

@@ -3,7 +3,11 @@
 Input. Eq. 1 is complex and the paper drives it with ``f e^{i w t}``; a real sound ``p(t)`` enters as its analytic
 signal ``p + i H[p]`` (``input="analytic"``, the default): a sine ``a cos(w t)`` becomes exactly the paper's tone
 ``a e^{i w t}``. ``H`` is a causal linear-phase FIR Hilbert transformer (Kaiser-windowed ideal response, stop
-ripple ~1e-6) whose passband starts at ``low_hz``; its delay of D samples is compensated in the time axis.
+ripple ~1e-6) whose passband starts at ``low_hz``; its delay of D samples is compensated in the time axis, so
+that there the analytic input, like the ideal Hilbert transform (whose response to a click is 1 / (pi t)), starts
+before an onset: 0.5, 2 and 5 ms before a click some place is already 11, 14 and 19 dB below its peak (with
+``input="real"`` only the interpolator's 1.45 ms window reaches ahead: 31 dB at 0.5 ms; docs/numerics.md
+Sec. 4.7).
 ``input="real"`` feeds ``p`` itself: half the drive at +w plus a mirror drive at -w that intermodulates with it.
 Between samples the input is interpolated band-limited (Kaiser-windowed sinc, 2Q = 128 taps; error <= 1.3e-7 up
 to 0.465 fs) at the half steps of the integrator; this adds a delay of Q samples, also compensated.
@@ -16,9 +20,11 @@ model and the input, not by the sample rate: each sample takes ``m = 1, 2, 3, ..
 a CF plus the nonlinear rate ``w_j (|mu_j| + max(s_j, 3 X_j - s_j))``, X_j the larger of ``|u_j|^2`` and
 ``|F_j|^(2/3)``; at most the bound for the declared peak level (``|u_j|^3 <= |F_j|`` along the chain). Layers of
 at least 64 chains may give their apical layers half the steps of the basal ones (docs/numerics.md Sec. 4.7).
-Interleaved chains compute in float64 lanes, or in float32 ones with ``precision="single"`` (1.3-1.8x faster;
-their drives round to ~1e-7 of the loudest response, which places 60-80 dB below it show: ``attrs["arithmetic"]``
-says which ran). ``Stream.process`` carries every state (filter histories, interpolator, integrator,
+Interleaved chains compute in float64 lanes, or in float32 ones (1.3-1.8x faster; their drives round to ~1e-7 of
+the loudest response, which places 60-80 dB below it show at full rate, and which block RMS over frames of
+``AUTO_SINGLE_BLOCK`` samples or more averages to below 1e-4 of their envelope): ``precision="auto"``, the default,
+takes float32 lanes for such envelopes and float64 for the full-rate response; ``attrs["arithmetic"]`` says which
+ran. ``Stream.process`` carries every state (filter histories, interpolator, integrator,
 decimation), so any chunking equals the one-shot run to round-off (in float32 lanes ~1e-7 of the largest
 response), and memory does not grow with the length of the sound.
 
@@ -57,6 +63,14 @@ from .plan import (
 )
 from .waveform import Waveform
 
+#: Input samples per output frame from which ``precision="auto"`` takes float32 lanes: block RMS over such frames
+#: averages their rounding (~1e-7 of the loudest response, broadband) to below 1e-4 of every place's envelope
+#: within 80 dB of the loudest. Settled steady tones through the ``listen`` default at 44.1 kHz, against the exact
+#: cascade, float32 (float64): 4 kHz at 40 dB 1.5e-3 (1.9e-6) at full rate, 1.3e-3 in frames of 4 samples,
+#: 2.6e-4 in 10 and 20, 8.3e-5 in 42, 3.4e-5 in 88; 0.45 fs at 80 dB 3.3e-3 (1.8e-5), 8.0e-4, 8.1e-5, 4.3e-5,
+#: 4.7e-5, 2.8e-5 (docs/numerics.md Sec. 4.7).
+AUTO_SINGLE_BLOCK = 32
+
 
 @dataclass
 class Stream:
@@ -72,10 +86,12 @@ class Stream:
     for 1 kHz at 44.1 kHz). ``noise`` (D, a scalar or one per oscillator) and ``seed``: complex white noise in each
     section's forcing (:func:`run`); the same seed gives the same noise in any chunking. ``rtol``: 1e-4 unless
     told (``plan.SOUND_RTOL``: the envelope errors measured at it, and at looser ones, are listed there).
-    ``precision``: ``"double"``, or ``"single"`` for float32 lanes in interleaved chains (any other ``feeds`` run
-    in double): 1.31-1.78x faster on the ``listen`` default, but their drives round to ~1e-7 of the loudest
-    response at every place, so a place 60-80 dB below it is off by 1e-4 to 7e-3 of its own envelope at any rtol
-    (docs/numerics.md Sec. 4.7): for views within ~60 dB.
+    ``precision``: ``"auto"`` (the default), ``"double"``, or ``"single"`` for float32 lanes in interleaved
+    chains (any other ``feeds`` run in double): 1.31-1.78x faster on the ``listen`` default, but their drives
+    round to ~1e-7 of the loudest response at every place, so in the full-rate response a place 60-80 dB below
+    it is off by 1e-4 to 7e-3 of its own envelope at any rtol; block RMS over frames of ``AUTO_SINGLE_BLOCK`` (32)
+    input samples or more averages that to 3e-5 to 8e-5 (docs/numerics.md Sec. 4.7). ``"auto"`` takes float32
+    lanes for such envelopes and float64 otherwise.
     """
 
     cochlea: Cochlea
@@ -87,7 +103,7 @@ class Stream:
     rtol: float = SOUND_RTOL
     noise: ArrayLike = 0.0
     seed: int = 0
-    precision: str = "double"
+    precision: str = "auto"
     _state: dict = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -100,8 +116,8 @@ class Stream:
             raise InputError(f"peak_db: must be finite, got {self.peak_db!r}")
         if not (np.isfinite(self.rtol) and 1e-10 <= self.rtol <= 1e-2):
             raise InputError(f"rtol: must lie in [1e-10, 1e-2], got {self.rtol!r}")
-        if not isinstance(self.precision, str) or self.precision not in LANE_TYPES:
-            raise InputError(f"precision: 'double' or 'single', got {self.precision!r}")
+        if not isinstance(self.precision, str) or self.precision not in (*LANE_TYPES, "auto"):
+            raise InputError(f"precision: 'auto', 'double' or 'single', got {self.precision!r}")
         intensity = noise_intensity(self.noise, self.cochlea.n)
         if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or not 0 <= self.seed < 2**63:
             raise InputError(f"seed: need an integer in 0..2**63 - 1, got {self.seed!r}")
@@ -127,11 +143,12 @@ class Stream:
                           f"low_hz = {low:g} Hz (the lowest {self.cochlea.cf_hz.min():.4g} Hz): the filter removes "
                           "the sound near their CFs (CFs are in Hz)", UserWarning, stacklevel=3)
         peak = float(db_spl_to_amplitude(self.peak_db))
-        m_max = substeps(self.cochlea, fs, peak, self.rtol, real_input=self.input == "real")
+        m_max = substeps(self.cochlea, fs, peak, self.rtol, real_input=self.input == "real", noise=intensity)
         if m_max > MAX_STEPS_PER_SAMPLE:  # (a 200 dB tone asked for 28 GiB of tables and days of integration)
-            raise InputError(f"peak level {self.peak_db:.4g} dB SPL: its step plan needs {m_max} steps per input "
-                             f"sample, more than the {MAX_STEPS_PER_SAMPLE} allowed (the nonlinear rate grows as the "
-                             "level's amplitude^(2/3)); lower the level or the sound's calibration")
+            noisy = f" with noise up to D = {intensity.max():.3g}" if np.any(intensity > 0) else ""
+            raise InputError(f"peak level {self.peak_db:.4g} dB SPL{noisy}: its step plan needs {m_max} steps per "
+                             f"input sample, more than the {MAX_STEPS_PER_SAMPLE} allowed (the nonlinear rate grows "
+                             "as the level's amplitude^(2/3)); lower the level, the sound's calibration or the noise")
         steps = step_counts(m_max)
         m = int(steps[-1])
         W = np.zeros((steps.size, 2 * m, 2 * INTERP_HALF))  # (level, half step, tap): a dot product per half step
@@ -144,6 +161,9 @@ class Stream:
         layers = layer_width(self.cochlea.feeds)
         if layers and not wavefront_fits(self.cochlea.n, layers):  # beyond the vectorised kernel's rows
             layers = 0
+        lanes = self.precision
+        if lanes == "auto":  # float32 where block RMS averages its rounding away (docs/numerics.md Sec. 4.7)
+            lanes = "single" if layers and grid is not None and grid[0] >= AUTO_SINGLE_BLOCK * grid[1] else "double"
         if self.precision == "single" and not layers:  # (attrs["arithmetic"] says so too; a user asked otherwise)
             warnings.warn("Stream: precision='single' needs interleaved chains that fit the layered kernel; this "
                           f"cochlea ({self.cochlea.n} oscillators) is not, or has too many lanes, and runs the "
@@ -156,7 +176,7 @@ class Stream:
             multirate=layers >= MULTIRATE_LANES, step_unit=1, intensity=intensity, sigma=sigma,
             c_h=sound_step_constant(self.rtol), steps=0, samples=0, peak=peak, grid=grid,
             a_hist=np.zeros(2 * INTERP_HALF - 1, complex), u=np.zeros(self.cochlea.n, complex),
-            comp=np.zeros(2 * self.cochlea.n), lanes=np.empty(0, LANE_TYPES[self.precision]),
+            comp=np.zeros(2 * self.cochlea.n), lanes=np.empty(0, LANE_TYPES[lanes]),
             emitted=-(D + INTERP_HALF), acc=np.zeros(self.cochlea.n), in_block=0, n_blocks=0, done=False)
 
     @property
@@ -190,7 +210,8 @@ class Stream:
 
     @property
     def arithmetic(self) -> str:
-        """What the integration computes in: float32 lanes only for interleaved chains with ``precision="single"``
+        """What the integration computes in: float32 lanes only for interleaved chains with ``precision="single"``, or
+        ``"auto"`` and an envelope in frames of ``AUTO_SINGLE_BLOCK`` samples or more
         (any other ``feeds`` take the generic kernel, in float64)."""
         st = self._state
         if st["layers"] and st["lanes"].dtype == np.float32:
@@ -356,7 +377,7 @@ def progress_reporter(progress: bool | Callable[[int, int], None], total: int) -
 def run(cochlea: Cochlea, waveform: Waveform, output_rate_hz: float | None = None,
         progress: bool | Callable[[int, int], None] = False, *,
         input: str = "analytic", low_hz: float | None = None, rtol: float = SOUND_RTOL, noise: ArrayLike = 0.0,
-        seed: int = 0, precision: str = "double") -> xr.Dataset:
+        seed: int = 0, precision: str = "auto") -> xr.Dataset:
     """The response of every oscillator to ``waveform`` (one :class:`Stream`, the peak level taken from the
     sound): ``response`` (complex z_j(t)), ``envelope`` and ``envelope_db`` over ``time`` x ``oscillator``.
     ``progress``: ``True`` for a rich progress bar, or a callable ``progress(done, total)`` (samples), called once a

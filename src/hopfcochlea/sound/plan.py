@@ -14,14 +14,12 @@ from ..solvers.time_domain import step_size_constant
 def noise_intensity(noise: ArrayLike, n: int) -> np.ndarray:
     """``noise`` as the intensities ``D_j >= 0`` of the N oscillators (a scalar for all, or one each)."""
     D = reals("noise", noise)
-    if D.ndim == 0:
-        D = np.full(n, float(D))
-    if D.shape != (n,) or not (np.all(np.isfinite(D)) and np.all(D >= 0)):
-        got = f"shape {D.shape}" if D.ndim else f"{float(D)!r}"
-        if D.shape == (n,):
-            got = f"{int(np.sum(~(np.isfinite(D) & (D >= 0))))} negative or non-finite value(s)"
+    bad = ~(np.isfinite(D) & (D >= 0))
+    if (D.ndim and D.shape != (n,)) or bad.any():  # (a scalar judged before it is spread over the oscillators)
+        got = f"shape {D.shape}" if D.ndim and D.shape != (n,) else (
+            f"{int(bad.sum())} negative or non-finite value(s)" if D.ndim else f"{float(D)!r}")
         raise InputError(f"noise: need finite intensities D >= 0, a scalar or one per oscillator ({n}), got {got}")
-    return D.astype(float)
+    return np.full(n, float(D)) if D.ndim == 0 else D.astype(float)
 
 
 def detuning(cf_rad_s: np.ndarray, sample_rate_hz: float, real_input: bool = False) -> np.ndarray:
@@ -32,15 +30,19 @@ def detuning(cf_rad_s: np.ndarray, sample_rate_hz: float, real_input: bool = Fal
 
 
 def substeps(cochlea: Cochlea, sample_rate_hz: float, peak_amplitude: float, rtol: float,
-             real_input: bool = False) -> int:
+             real_input: bool = False, noise: np.ndarray | None = None) -> int:
     """Steps per sample: ``h Lambda <= c_h(rtol)`` with Lambda from the nonlinear rates at the peak input
-    (``|u|^3 <= |F|`` along the chain; ``|u|^2 ~ mu`` for a self-oscillating mu > 0) and the input's band
-    ((0, pi fs), or (-pi fs, pi fs) for a real input)."""
+    (``|u|^3 <= |F|`` along the chain; ``|u|^2 ~ mu`` for a self-oscillating mu > 0), plus, under ``noise``
+    (intensities D_j), ``5 sqrt(w_j D_j)``: a section's stationary ``|z|^2`` is a Gaussian of mean mu_j and
+    standard deviation ``sqrt(w_j D_j)`` cut at 0 (the law of docs/numerics.md Sec. 4.9), so that the plan's cap
+    does not hold a noise-driven state below its own rate; and the input's band ((0, pi fs), or (-pi fs, pi fs)
+    for a real input)."""
     x = np.empty(cochlea.n)
+    w = cochlea.cf_rad_s
+    spread = np.zeros(cochlea.n) if noise is None else 5.0 * np.sqrt(w * np.asarray(noise, float))
     for j, src in enumerate(cochlea.feeds):
         drive = peak_amplitude if src < 0 else abs(cochlea.coupling) * np.sqrt(x[src])
-        x[j] = max(drive ** (2.0 / 3.0), float(cochlea.mu[j]))
-    w = cochlea.cf_rad_s
+        x[j] = max(drive ** (2.0 / 3.0), float(cochlea.mu[j])) + spread[j]
     # the fastest non-exact rate: the detuning plus the nonlinear rate, as in the two-tone engine
     rate = float(np.max(detuning(w, sample_rate_hz, real_input) + w * (np.abs(cochlea.mu) + 3.0 * x)))
     return max(1, int(np.ceil(rate / (sample_rate_hz * sound_step_constant(rtol)))))

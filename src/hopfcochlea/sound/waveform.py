@@ -133,8 +133,9 @@ class Waveform:
 
     def active_level_db(self, floor_db: float = 10.0, window_s: float = 0.01) -> float:
         """RMS level (as :attr:`level_db`) of the sound's active part: the samples of the ``window_s`` blocks whose
-        own RMS is within ``floor_db`` of the loudest block's: for a ramped tone in silence its steady part (within
-        0.1 dB: the blocks that straddle the ramps count too), not the silence around it."""
+        own RMS is within ``floor_db`` of the loudest block's: for a ramped tone in silence its steady part, not the
+        silence around it (the blocks that straddle the ramps count too: with :meth:`tone`'s 5 ms ramps, 0.14 dB
+        below the steady level for a 0.2 s tone, 0.03 dB for 1 s)."""
         n = active_window(self.sample_rate_hz, window_s)
         x = self.samples[: self.n_samples // n * n].reshape(-1, n) if self.n_samples >= n else self.samples[None]
         return active_level(np.mean(x * x, axis=1), floor_db)
