@@ -6,12 +6,11 @@ Real-time factor (seconds of audio per second of compute, one process, best of 3
 the noise before the timing; envelope decimated to 1050 Hz) on 44.1 kHz white noise at 70 dB SPL for the paper chain
 (N = 10) and Greenwood cochleae of N = 100, 300, 1000 channels as N/10 interleaved chains, the scaling exponent in
 N, the saturated single 100-section chain as a stress figure, the generic kernel on the 100-channel cochlea as the
-same run's baseline, the same cochlea in float64 lanes (``precision="auto"``, the default, takes float32 lanes for
-these envelopes in 1050 Hz frames), with its full-rate response (float64), at rtol = 5e-4, 1e-3 and 1e-2, and with
-noise, every row with its envelope error against an rtol = 1e-7 float64 run; the accuracy table over six sounds
-(within 80 and 60 dB of the loudest); and the peak memory of a 10x longer input with decimated output (fresh
-processes): through ``Stream`` and through ``hopfcochlea listen`` on a WAV file, writing the netCDF file and the
-cochleagram.
+same run's baseline, the same cochlea with float32 lanes, with its full-rate response, at rtol = 5e-4, 1e-3 and 1e-2
+and with noise, every row with its envelope error against an rtol = 1e-7 float64 run; the accuracy table over six
+sounds (within 80 and 60 dB of the loudest, with float32 lanes at rtol 5e-4 beside float64); and the peak memory of
+a 10x longer input with decimated output (fresh processes): through ``Stream`` and through ``hopfcochlea listen`` on
+a WAV file, writing the netCDF file and the cochleagram.
 """
 
 from __future__ import annotations
@@ -41,7 +40,7 @@ PRIME_S = 0.5
 def rtf(cochlea: hc.Cochlea, seconds: float, generic: bool = False, repeats: int = 3, rtol: float = 1e-4,
         output_rate_hz: float | None = 1050.0, noise: float = 0.0,
         fs: float = FS, level_db: float = 70.0, error: bool = False,
-        precision: str = "auto") -> tuple[float, float, float]:
+        precision: str = "double") -> tuple[float, float, float]:
     """Seconds of audio per second of compute, the best of ``repeats`` runs (the shared machine only ever slows a
     run down), the mean steps per sample of the timed part, and (``error``) the worst oscillator's RMS envelope
     error of the timed part against an rtol = 1e-7 run of the same sound (:func:`worst_error`; NaN otherwise, and
@@ -126,7 +125,7 @@ def envelope_errors(cochlea: hc.Cochlea, settings: tuple[tuple[float, str], ...]
     for each (rtol, precision) of ``settings``, against an rtol = 1e-7 run in float64; the envelope at 1050 Hz."""
     from hopfcochlea.sound.listen import peak_db
 
-    def envelope(w, rtol, precision="auto"):
+    def envelope(w, rtol, precision="double"):
         s = Stream(cochlea, FS, peak_db=peak_db(w), output_rate_hz=1050.0, rtol=rtol, precision=precision)
         t = time.perf_counter()
         e = np.concatenate([s.process(w.samples).envelope.values, s.finish().envelope.values])
@@ -172,8 +171,8 @@ def main() -> None:
         default = hc.Cochlea.greenwood(100, chains=10, high_hz=0.45 * FS)  # the listen default at 44.1 kHz
         rows.append(("N = 100 (10 chains), the generic complex-valued kernel (baseline, same run)",
                      *rtf(default, opts.seconds, generic=True, error=True)))
-        rows.append(("N = 100 (10 chains), precision = 'double' (float64 lanes, as for the full-rate response)",
-                     *rtf(default, opts.seconds, error=True, precision="double")))
+        rows.append(("N = 100 (10 chains), precision = 'single' (float32 lanes)",
+                     *rtf(default, opts.seconds, error=True, precision="single")))
         rows.append(("N = 100 (10 chains), full-rate complex response (no decimation)",
                      *rtf(default, opts.seconds, output_rate_hz=None, error=True)))
         for rtol in (5e-4, 1e-3, 1e-2):
@@ -202,7 +201,7 @@ def main() -> None:
           "0.3 s sounds\n")
     print(f"| sound | rtol | precision | envelope error within {SHOWN_DB:g} dB | within {VIEW_DB:g} dB | real-time "
           "factor |\n|---|---|---|---|---|---|")
-    settings = ((SOUND_RTOL, "auto"), (SOUND_RTOL, "double"), (5e-4, "auto"), (1e-3, "auto"), (1e-2, "auto"))
+    settings = ((SOUND_RTOL, "double"), (5e-4, "double"), (1e-3, "double"), (1e-2, "double"), (5e-4, "single"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for name, rtol, precision, err, view, r in envelope_errors(default, settings):

@@ -158,25 +158,16 @@ def test_the_default_output_is_the_envelope_at_a_cochleagrams_rate(tmp_path, sin
 def test_the_default_cochlea_follows_the_file_at_both_ends(tmp_path, capsys):
     """At 44.1 kHz the analytic filter's edge is fs / 2000 = 22.05 Hz: the default cochlea starts there (not at
     20 Hz, which the filter removes), so the default command warns of nothing; the highest CF is 0.45 fs. The JSON
-    says the tolerance and the arithmetic: float32 lanes for the default envelope in 1 ms frames (44 samples; the
-    ``auto`` precision), float64 for the full-rate response or with --precision double, and for an 8 kHz file
-    (frames of 8 samples)."""
+    says the tolerance and the arithmetic (float64, or float32 lanes with --precision single)."""
     path = tmp_path / "tone.wav"
     Waveform.tone(1000.0, 60.0, 0.2, 44100.0).write(path, full_scale_db=100.0)
     code, stdout, err = run(["listen", str(path), "--json"], capsys)
     assert code == 0 and "warning" not in err, err
     rec = json.loads(stdout)
     assert rec["cf_hz_range"] == pytest.approx([22.05, 0.45 * 44100.0])
-    assert rec["rtol"] == 1e-4 and rec["arithmetic"].startswith("float32")
-    for extra in (["--full-rate"], ["--precision", "double"]):
-        code, stdout, err = run(["listen", str(path), "--json", *extra], capsys)
-        assert code == 0 and json.loads(stdout)["arithmetic"] == "float64", extra
-    code, stdout, err = run(["listen", str(path), "--json", "--full-rate", "--precision", "single"], capsys)
+    assert rec["rtol"] == 1e-4 and rec["arithmetic"] == "float64"
+    code, stdout, err = run(["listen", str(path), "--json", "--precision", "single"], capsys)
     assert code == 0 and json.loads(stdout)["arithmetic"].startswith("float32")
-    low = tmp_path / "tone8k.wav"
-    Waveform.tone(1000.0, 60.0, 0.1, 8000.0).write(low, full_scale_db=100.0)
-    code, stdout, err = run(["listen", str(low), "--json"], capsys)
-    assert code == 0 and json.loads(stdout)["arithmetic"] == "float64"
 
 
 def test_a_silent_file_has_no_peak_level_in_db(tmp_path, capsys):

@@ -522,27 +522,6 @@ def test_double_lanes_hold_a_steady_tone_deep_in_the_window():
     assert np.max(np.abs(settled[:, shown] / exact[shown] - 1)) <= 1e-4
 
 
-def test_auto_precision_takes_float32_lanes_for_envelopes_in_long_frames():
-    """``precision="auto"`` (the default) takes float32 lanes for block RMS in frames of 32 samples or more, and
-    there every place within 80 dB of the loudest settles at the exact single-tone response to 2e-4 under the
-    tone whose full-rate float32 response is 1.5e-3 off at place 89 (8.3e-5 measured in 1050 Hz frames): the
-    frames average the lanes' broadband rounding. The full-rate response stays float64."""
-    fs = 44100.0
-    c = Cochlea.greenwood(100, chains=10, high_hz=0.45 * fs, low_hz=22.05)
-    w = Waveform.tone(4000.0, 40.0, 0.5, fs)
-    exact = single_tone_response(c, freq_hz=4000.0, level_db=40.0).amplitude.values
-    shown = exact >= 1e-4 * exact.max()
-    assert shown[88]
-    ds = run(c, w, output_rate_hz=1000.0)
-    assert ds.attrs["arithmetic"].startswith("float32")
-    t = ds.time_s.values
-    settled = ds.envelope.values[(t > 0.3) & (t < 0.42)]
-    assert np.max(np.abs(settled[:, shown] / exact[shown] - 1)) <= 2e-4
-    assert Stream(c, fs, output_rate_hz=1000.0, precision="double").arithmetic == "float64"
-    assert Stream(c, fs, output_rate_hz=1500.0).arithmetic == "float64"  # 29.4 samples a frame
-    assert Stream(c, fs).arithmetic == "float64"
-
-
 def test_single_precision_where_the_generic_kernel_runs_says_it_runs_double():
     """``precision="single"`` only changes the layered kernel's lanes: on a cochlea that is not interleaved chains
     the stream warns, its attrs say float64, and its numbers are the double run's, bit for bit."""
@@ -557,5 +536,5 @@ def test_single_precision_where_the_generic_kernel_runs_says_it_runs_double():
 
 @pytest.mark.parametrize("bad", ["quad", "Double", 1, None, ["single"]])
 def test_a_bad_precision_is_refused(bad):
-    with pytest.raises(InputError, match="precision: 'auto', 'double' or 'single'"):
+    with pytest.raises(InputError, match="precision: 'double' or 'single'"):
         Stream(Cochlea.greenwood(6, 200.0, 4000.0, chains=2), FS, precision=bad)

@@ -20,7 +20,6 @@ class CfMap(StrEnum):
 
 
 class Precision(StrEnum):
-    auto = "auto"
     double = "double"
     single = "single"
 
@@ -139,12 +138,9 @@ def listen(
     rtol: Annotated[float, typer.Option("--rtol", help="relative tolerance of the integration, 1e-10..1e-2 "
                                         "(looser is faster: the step grows as rtol^(1/4))")] = 1e-4,
     precision: Annotated[Precision, typer.Option("--precision", case_sensitive=False,
-                                                 help="auto (float32 lanes for an envelope in frames of 32 "
-                                                 "samples or more, else double), double, or single: float32 "
-                                                 "lanes for interleaved chains, 1.3-1.8x faster, rounding to "
-                                                 "~1e-7 of the loudest response (at full rate places 60-80 dB "
-                                                 "below it off by 1e-4 to 7e-3; in such frames below 1e-4)")
-                           ] = Precision.auto,
+                                                 help="double, or single: float32 lanes for interleaved chains, "
+                                                 "1.3-1.8x faster, rounding to ~1e-7 of the loudest response "
+                                                 "(places 60-80 dB below it off by 1e-4 to 7e-3)")] = Precision.double,
     out: Annotated[Path | None, typer.Option("--out", help="netCDF file of the result")] = None,
     plot: Annotated[Path | None, typer.Option("--plot", help="PNG cochleagram")] = None,
     as_json: JSON_OPT = False,
@@ -188,10 +184,10 @@ def listen(
               # null where an oscillator never moved (silence): no dB value exists, and JSON has no -inf
               "peak_envelope_db": [float(20 * np.log10(e / 1e-4)) if e > 0 else None for e in peak_env],
               "units": {"peak_envelope": "input amplitude units (0 dB SPL = 1e-4)",
-                        "peak_envelope_db": "dB re 1e-4 (null: zero)", "input_level_db": "dB SPL, the RMS of the whole file "
-                        "(ramps and silence included) as a sine's", "input_active_level_db": "dB SPL, the same over "
-                        "the 10 ms blocks within 10 dB of the loudest", "duration_s": "s", "sample_rate_hz": "Hz",
-                        "cf_hz_range": "Hz"},
+                        "peak_envelope_db": "dB re 1e-4 (null: zero)",
+                        "input_level_db": "dB SPL, the RMS of the whole file (ramps and silence included) as a sine's",
+                        "input_active_level_db": "dB SPL, the same over the 10 ms blocks within 10 dB of the loudest",
+                        "duration_s": "s", "sample_rate_hz": "Hz", "cf_hz_range": "Hz"},
               "written": [str(p) for p in written]}
     if as_json:
         typer.echo(json_text(record))

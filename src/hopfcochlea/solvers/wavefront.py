@@ -45,9 +45,8 @@ from .noise import mix, normal_pair, sample_key
 
 #: The lanes' floating-point type by ``Stream``'s ``precision``. "single" (16 lanes a vector instead of 8, the
 #: state's update compensated: :func:`_wave_step`) runs the ``listen`` default 1.31-1.78x faster, but its drives
-#: round to ~1e-7 of the loudest response at every place, which sections 60-80 dB below it show in the full-rate
-#: response as 1e-4 to 7e-3 of their own envelope whatever the tolerance; block RMS over 32 samples or more
-#: averages it below 1e-4, where ``precision="auto"`` (the default) takes float32 (docs/numerics.md Sec. 4.7).
+#: round to ~1e-7 of the loudest response at every place, which sections 60-80 dB below it show as 1e-4 to 7e-3
+#: of their own envelope whatever the tolerance (docs/numerics.md Sec. 4.7): an option, not the default.
 LANE_TYPES = {"double": np.float64, "single": np.float32}
 
 

@@ -20,11 +20,9 @@ model and the input, not by the sample rate: each sample takes ``m = 1, 2, 3, ..
 a CF plus the nonlinear rate ``w_j (|mu_j| + max(s_j, 3 X_j - s_j))``, X_j the larger of ``|u_j|^2`` and
 ``|F_j|^(2/3)``; at most the bound for the declared peak level (``|u_j|^3 <= |F_j|`` along the chain). Layers of
 at least 64 chains may give their apical layers half the steps of the basal ones (docs/numerics.md Sec. 4.7).
-Interleaved chains compute in float64 lanes, or in float32 ones (1.3-1.8x faster; their drives round to ~1e-7 of
-the loudest response, which places 60-80 dB below it show at full rate, and which block RMS over frames of
-``AUTO_SINGLE_BLOCK`` samples or more averages to below 1e-4 of their envelope): ``precision="auto"``, the default,
-takes float32 lanes for such envelopes and float64 for the full-rate response; ``attrs["arithmetic"]`` says which
-ran. ``Stream.process`` carries every state (filter histories, interpolator, integrator,
+Interleaved chains compute in float64 lanes, or in float32 ones with ``precision="single"`` (1.3-1.8x faster;
+their drives round to ~1e-7 of the loudest response, which places 60-80 dB below it show: ``attrs["arithmetic"]``
+says which ran). ``Stream.process`` carries every state (filter histories, interpolator, integrator,
 decimation), so any chunking equals the one-shot run to round-off (in float32 lanes ~1e-7 of the largest
 response), and memory does not grow with the length of the sound.
 
@@ -63,14 +61,6 @@ from .plan import (
 )
 from .waveform import Waveform
 
-#: Input samples per output frame from which ``precision="auto"`` takes float32 lanes: block RMS over such frames
-#: averages their rounding (~1e-7 of the loudest response, broadband) to below 1e-4 of every place's envelope
-#: within 80 dB of the loudest. Settled steady tones through the ``listen`` default at 44.1 kHz, against the exact
-#: cascade, float32 (float64): 4 kHz at 40 dB 1.5e-3 (1.9e-6) at full rate, 1.3e-3 in frames of 4 samples,
-#: 2.6e-4 in 10 and 20, 8.3e-5 in 42, 3.4e-5 in 88; 0.45 fs at 80 dB 3.3e-3 (1.8e-5), 8.0e-4, 8.1e-5, 4.3e-5,
-#: 4.7e-5, 2.8e-5 (docs/numerics.md Sec. 4.7).
-AUTO_SINGLE_BLOCK = 32
-
 
 @dataclass
 class Stream:
@@ -86,12 +76,11 @@ class Stream:
     for 1 kHz at 44.1 kHz). ``noise`` (D, a scalar or one per oscillator) and ``seed``: complex white noise in each
     section's forcing (:func:`run`); the same seed gives the same noise in any chunking. ``rtol``: 1e-4 unless
     told (``plan.SOUND_RTOL``: the envelope errors measured at it, and at looser ones, are listed there).
-    ``precision``: ``"auto"`` (the default), ``"double"``, or ``"single"`` for float32 lanes in interleaved
-    chains (any other ``feeds`` run in double): 1.31-1.78x faster on the ``listen`` default, but their drives
-    round to ~1e-7 of the loudest response at every place, so in the full-rate response a place 60-80 dB below
-    it is off by 1e-4 to 7e-3 of its own envelope at any rtol; block RMS over frames of ``AUTO_SINGLE_BLOCK`` (32)
-    input samples or more averages that to 3e-5 to 8e-5 (docs/numerics.md Sec. 4.7). ``"auto"`` takes float32
-    lanes for such envelopes and float64 otherwise.
+    ``precision``: ``"double"``, or ``"single"`` for float32 lanes in interleaved chains (any other ``feeds`` run
+    in double): 1.31-1.78x faster on the ``listen`` default, but their drives round to ~1e-7 of the loudest
+    response at every place, so a place 60-80 dB below it is off by 1e-4 to 7e-3 of its own envelope at any rtol,
+    in the full-rate response and, where the place responds near its own CF, in block RMS too (docs/numerics.md
+    Sec. 4.7): for views within ~60 dB.
     """
 
     cochlea: Cochlea
@@ -103,7 +92,7 @@ class Stream:
     rtol: float = SOUND_RTOL
     noise: ArrayLike = 0.0
     seed: int = 0
-    precision: str = "auto"
+    precision: str = "double"
     _state: dict = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -116,8 +105,8 @@ class Stream:
             raise InputError(f"peak_db: must be finite, got {self.peak_db!r}")
         if not (np.isfinite(self.rtol) and 1e-10 <= self.rtol <= 1e-2):
             raise InputError(f"rtol: must lie in [1e-10, 1e-2], got {self.rtol!r}")
-        if not isinstance(self.precision, str) or self.precision not in (*LANE_TYPES, "auto"):
-            raise InputError(f"precision: 'auto', 'double' or 'single', got {self.precision!r}")
+        if not isinstance(self.precision, str) or self.precision not in LANE_TYPES:
+            raise InputError(f"precision: 'double' or 'single', got {self.precision!r}")
         intensity = noise_intensity(self.noise, self.cochlea.n)
         if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or not 0 <= self.seed < 2**63:
             raise InputError(f"seed: need an integer in 0..2**63 - 1, got {self.seed!r}")
@@ -161,9 +150,6 @@ class Stream:
         layers = layer_width(self.cochlea.feeds)
         if layers and not wavefront_fits(self.cochlea.n, layers):  # beyond the vectorised kernel's rows
             layers = 0
-        lanes = self.precision
-        if lanes == "auto":  # float32 where block RMS averages its rounding away (docs/numerics.md Sec. 4.7)
-            lanes = "single" if layers and grid is not None and grid[0] >= AUTO_SINGLE_BLOCK * grid[1] else "double"
         if self.precision == "single" and not layers:  # (attrs["arithmetic"] says so too; a user asked otherwise)
             warnings.warn("Stream: precision='single' needs interleaved chains that fit the layered kernel; this "
                           f"cochlea ({self.cochlea.n} oscillators) is not, or has too many lanes, and runs the "
@@ -176,7 +162,7 @@ class Stream:
             multirate=layers >= MULTIRATE_LANES, step_unit=1, intensity=intensity, sigma=sigma,
             c_h=sound_step_constant(self.rtol), steps=0, samples=0, peak=peak, grid=grid,
             a_hist=np.zeros(2 * INTERP_HALF - 1, complex), u=np.zeros(self.cochlea.n, complex),
-            comp=np.zeros(2 * self.cochlea.n), lanes=np.empty(0, LANE_TYPES[lanes]),
+            comp=np.zeros(2 * self.cochlea.n), lanes=np.empty(0, LANE_TYPES[self.precision]),
             emitted=-(D + INTERP_HALF), acc=np.zeros(self.cochlea.n), in_block=0, n_blocks=0, done=False)
 
     @property
@@ -210,8 +196,7 @@ class Stream:
 
     @property
     def arithmetic(self) -> str:
-        """What the integration computes in: float32 lanes only for interleaved chains with ``precision="single"``, or
-        ``"auto"`` and an envelope in frames of ``AUTO_SINGLE_BLOCK`` samples or more
+        """What the integration computes in: float32 lanes only for interleaved chains with ``precision="single"``
         (any other ``feeds`` take the generic kernel, in float64)."""
         st = self._state
         if st["layers"] and st["lanes"].dtype == np.float32:
@@ -377,7 +362,7 @@ def progress_reporter(progress: bool | Callable[[int, int], None], total: int) -
 def run(cochlea: Cochlea, waveform: Waveform, output_rate_hz: float | None = None,
         progress: bool | Callable[[int, int], None] = False, *,
         input: str = "analytic", low_hz: float | None = None, rtol: float = SOUND_RTOL, noise: ArrayLike = 0.0,
-        seed: int = 0, precision: str = "auto") -> xr.Dataset:
+        seed: int = 0, precision: str = "double") -> xr.Dataset:
     """The response of every oscillator to ``waveform`` (one :class:`Stream`, the peak level taken from the
     sound): ``response`` (complex z_j(t)), ``envelope`` and ``envelope_db`` over ``time`` x ``oscillator``.
     ``progress``: ``True`` for a rich progress bar, or a callable ``progress(done, total)`` (samples), called once a

@@ -90,7 +90,7 @@ def listen_file(path: str | os.PathLike, cochlea: Cochlea, *, channel: int | str
                 output_rate_hz: float | None = None, out: str | os.PathLike | None = None, block_s: float = 1.0,
                 progress: bool | Callable[[int, int], None] = False, input: str = "analytic",
                 low_hz: float | None = None,
-                rtol: float = SOUND_RTOL, precision: str = "auto") -> FileResult:
+                rtol: float = SOUND_RTOL, precision: str = "double") -> FileResult:
     """The sound in ``path`` (calibrated by ``level_db``, its RMS level in dB SPL, or ``full_scale_db``, the
     level of a digital full-scale sine, default 100) through ``cochlea`` as :func:`hopfcochlea.run` does, in
     blocks of ``block_s`` seconds; the Dataset is written to ``out`` (netCDF) as it goes. ``rtol``: 1e-4 unless
