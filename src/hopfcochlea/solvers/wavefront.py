@@ -240,10 +240,15 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
     Fr = np.empty(weights.shape[1])
     Fi = np.empty(weights.shape[1])
     bad = -1
-    # a sample's draws in the passes' order (:func:`_pass_order`, rebuilt when the plan's m or b changes)
-    m_drawn, b_drawn, n_draw = -1, -1, 0
+    # a sample's draws in the passes' order (:func:`_pass_order`), kept for each plan (level, b) once built: under
+    # noise the step count changed at 84 % of the samples of the listen default's 70 dB noise, and a rebuild took
+    # 4.3 us of a sample's ~23
+    n_draw = 0
     Z = np.empty(0, proto.dtype)
     s_of, j_of, off = np.empty(0, np.uint64), np.empty(0, np.uint64), np.empty(0, np.int64)
+    plan_at = np.full((counts.size, L + 1, 2), -1, np.int64)  # (its draws', its passes' offsets) in the buffers
+    plan_n = np.zeros((counts.size, L + 1), np.int64)
+    s_buf, j_buf, off_buf = np.empty(0, np.uint64), np.empty(0, np.uint64), np.empty(0, np.int64)
     for r in range(abuf.size - n_taps + 1):
         if lengths.size == 0:
             for j in range(N):
@@ -279,12 +284,17 @@ def integrate_wavefront(u, K, cf, mu, kappa, abuf, n_taps, counts, weights, E_le
         Xin, Xout = Xa, Xb
         base = sample_key(seed, g0 + r)  # noise.step_key(seed, sample, s) = mix(base ^ s)
         if noisy:
-            if m != m_drawn or b != b_drawn:
-                m_drawn, b_drawn = m, b
-                s_of, j_of, off = _pass_order(m, b, L, K)
-                n_draw = s_of.size
-                if 2 * n_draw > Z.size:
-                    Z = np.empty(2 * n_draw, proto.dtype)
+            if plan_at[level, b, 0] < 0:
+                s_new, j_new, off_new = _pass_order(m, b, L, K)
+                plan_at[level, b, 0], plan_at[level, b, 1] = s_buf.size, off_buf.size
+                plan_n[level, b] = s_new.size
+                s_buf, j_buf = np.concatenate((s_buf, s_new)), np.concatenate((j_buf, j_new))
+                off_buf = np.concatenate((off_buf, off_new))
+                if 2 * s_new.size > Z.size:
+                    Z = np.empty(2 * s_new.size, proto.dtype)
+            at, n_draw = plan_at[level, b, 0], plan_n[level, b]
+            s_of, j_of = s_buf[at : at + n_draw], j_buf[at : at + n_draw]
+            off = off_buf[plan_at[level, b, 1] :]
             _draw(Z, n_draw, base, s_of, j_of)
         for p in range(m + b - 1):
             if p < m:  # the first layer's drive: the input at the four stages of step p
