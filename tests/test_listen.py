@@ -522,6 +522,16 @@ def test_double_lanes_hold_a_steady_tone_deep_in_the_window():
     assert np.max(np.abs(settled[:, shown] / exact[shown] - 1)) <= 1e-4
 
 
+def test_run_says_its_step_plan():
+    """``run``'s dataset carries the mean steps a sample and the plan's most, as the ``listen`` summary does: a
+    louder sound takes more steps, never more than the most."""
+    c = Cochlea.greenwood(12, 200.0, 4000.0, chains=3)
+    quiet, loud = (run(c, Waveform.tone(1000.0, lev, 0.02, FS)) for lev in (20.0, 90.0))
+    for ds in (quiet, loud):
+        assert 1 <= ds.attrs["steps_per_sample"] <= ds.attrs["max_steps_per_sample"]
+    assert loud.attrs["steps_per_sample"] > quiet.attrs["steps_per_sample"]
+
+
 def test_single_precision_where_the_generic_kernel_runs_says_it_runs_double():
     """``precision="single"`` only changes the layered kernel's lanes: on a cochlea that is not interleaved chains
     the stream warns, its attrs say float64, and its numbers are the double run's, bit for bit."""

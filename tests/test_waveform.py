@@ -70,7 +70,8 @@ def test_unreadable_files_are_one_clear_error(tmp_path, content):
 
 @pytest.mark.parametrize(("samples", "fs", "field"), [([], 8000.0, "empty"), ([0.0, np.nan], 8000.0, "non-finite"),
                                                       ([0.0, np.inf], 8000.0, "non-finite"), ([0.0], 0.0, "sample"),
-                                                      ([0.0], -1.0, "sample"), ([[0.0, 1.0]], 8000.0, "1-D")])
+                                                      ([0.0], -1.0, "sample"), ([[0.0, 1.0]], 8000.0, "1-D"),
+                                                      (np.array([0.0, 1j]), 8000.0, "complex")])
 def test_bad_samples(samples, fs, field):
     with pytest.raises(InputError, match=field):
         Waveform(samples, fs)

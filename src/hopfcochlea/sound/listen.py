@@ -369,7 +369,8 @@ def run(cochlea: Cochlea, waveform: Waveform, output_rate_hz: float | None = Non
     second of sound. ``noise``: the intensity D (scalar, or one per oscillator) of complex white noise added to
     every section's forcing, ``F_j + eta_j(t)`` with ``E[eta_j(t) eta_j(s)*] = 2 D_j delta(t - s)`` (real and
     imaginary parts independent, D each), reproducible from ``seed`` in any chunking (docs/numerics.md Sec. 4.9).
-    ``precision``: :class:`Stream`'s."""
+    ``precision``: :class:`Stream`'s. ``attrs`` give the input's level, the tolerance and arithmetic, and the step
+    plan (``steps_per_sample``, the mean; ``max_steps_per_sample``, its bound at the sound's peak)."""
     if not isinstance(waveform, Waveform):
         raise InputError(f"waveform: need a Waveform, got {type(waveform).__name__}")
     stream = Stream(cochlea, waveform.sample_rate_hz, peak_db=peak_db(waveform, low_hz), input=input, low_hz=low_hz,
@@ -384,7 +385,8 @@ def run(cochlea: Cochlea, waveform: Waveform, output_rate_hz: float | None = Non
     ds = xr.concat(parts, "time", data_vars="minimal", coords="minimal", compat="override",
                    combine_attrs="override")
     ds.attrs.update(input_level_db=waveform.level_db, input_level="dB SPL of the sine with the sound's RMS over "
-                    "the whole waveform")
+                    "the whole waveform", steps_per_sample=stream.steps_per_sample,
+                    max_steps_per_sample=stream.max_steps_per_sample)
     if waveform.full_scale_db is not None:
         ds.attrs["full_scale_db"] = waveform.full_scale_db
     return ds

@@ -74,6 +74,9 @@ class Waveform:
     full_scale_db: float | None = None
 
     def __post_init__(self) -> None:
+        if np.iscomplexobj(self.samples):  # (numpy would drop the imaginary part with only a warning)
+            raise InputError("samples: need real numbers, got complex ones (a sound is real: take .real, or "
+                             "abs() for an envelope)")
         try:
             x = np.array(self.samples, dtype=float)
         except (TypeError, ValueError):
