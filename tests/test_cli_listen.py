@@ -186,3 +186,17 @@ def test_a_silent_file_has_no_peak_level_in_db(tmp_path, capsys):
     rec = json.loads(stdout)
     top = max(rec["peak_envelope_db"])
     assert top == pytest.approx(20 * np.log10(max(rec["peak_envelope"]) / 1e-4)) and top > 0
+
+
+def test_output_names_say_what_they_hold(tmp_path, capsys):
+    """``--out`` writes netCDF and ``--plot`` a PNG: a name that says otherwise is refused before anything runs
+    (exit 2, nothing written); the JSON states the envelope's rate (null for the full-rate response)."""
+    path = tmp_path / "tone.wav"
+    Waveform.tone(1000.0, 60.0, 0.05, 16000.0).write(path, full_scale_db=100.0)
+    for option, name in (("--out", "r.txt"), ("--plot", "r.jpg")):
+        code, _, err = run(["listen", str(path), "--n", "6", "--chains", "2", option, str(tmp_path / name)], capsys)
+        assert code == 2 and option in err and not (tmp_path / name).exists()
+    code, stdout, _ = run(["listen", str(path), "--n", "6", "--chains", "2", "--json"], capsys)
+    assert code == 0 and json.loads(stdout)["output_rate_hz"] == 1000.0
+    code, stdout, _ = run(["listen", str(path), "--n", "6", "--chains", "2", "--json", "--full-rate"], capsys)
+    assert code == 0 and json.loads(stdout)["output_rate_hz"] is None

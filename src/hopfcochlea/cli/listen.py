@@ -152,8 +152,11 @@ def listen(
     from ..sound.streaming import listen_file
     from .app import check_writable
 
-    for target in (out, plot):
+    for target, option, kinds, kind in ((out, "--out", (".nc", ".nc4", ".cdf"), "netCDF"),
+                                        (plot, "--plot", (".png",), "a PNG")):
         if target is not None:
+            if target.suffix.lower() not in kinds:  # (a .txt or .csv name would hold netCDF or PNG bytes)
+                raise InputError(f"{option}: the file is {kind}; name it {' or '.join(kinds)} (got {target.name!r})")
             check_writable(target.parent if str(target.parent) else Path("."))
     if full_rate and output_rate_hz is not None:
         raise InputError("--full-rate and --output-rate-hz: give one of them")
@@ -180,14 +183,16 @@ def listen(
               "highest_cf_follows_the_file": bool(capped),
               "cf_hz_range": [float(cochlea.cf_hz.min()), float(cochlea.cf_hz.max())],
               "max_steps_per_sample": res.max_steps_per_sample, "steps_per_sample": res.steps_per_sample,
-              "rtol": res.rtol, "arithmetic": res.arithmetic, "peak_envelope": peak_env.tolist(),
+              "rtol": res.rtol, "arithmetic": res.arithmetic, "output_rate_hz": output_rate_hz,
+              "peak_envelope": peak_env.tolist(),
               # null where an oscillator never moved (silence): no dB value exists, and JSON has no -inf
               "peak_envelope_db": [float(20 * np.log10(e / 1e-4)) if e > 0 else None for e in peak_env],
               "units": {"peak_envelope": "input amplitude units (0 dB SPL = 1e-4)",
                         "peak_envelope_db": "dB re 1e-4 (null: zero)",
                         "input_level_db": "dB SPL, the RMS of the whole file (ramps and silence included) as a sine's",
                         "input_active_level_db": "dB SPL, the same over the 10 ms blocks within 10 dB of the loudest",
-                        "duration_s": "s", "sample_rate_hz": "Hz", "cf_hz_range": "Hz"},
+                        "duration_s": "s", "sample_rate_hz": "Hz", "cf_hz_range": "Hz",
+                        "output_rate_hz": "Hz, the envelope's block RMS (null: the full-rate response)"},
               "written": [str(p) for p in written]}
     if as_json:
         typer.echo(json_text(record))
