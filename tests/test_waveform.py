@@ -77,6 +77,14 @@ def test_bad_samples(samples, fs, field):
         Waveform(samples, fs)
 
 
+def test_ramps_longer_than_the_sound_are_refused():
+    """Two 5 ms ramps fit a 10 ms tone exactly; on an 8 ms one they would overlap and the tone would never reach
+    its level, so they are refused, naming the longest ramp that fits."""
+    assert Waveform.tone(1000.0, 60.0, 0.01, 16000.0).n_samples == 160
+    with pytest.raises(InputError, match="ramp_s: two ramps of 0.005 s are longer than the sound"):
+        Waveform.tone(1000.0, 60.0, 0.008, 16000.0)
+
+
 def test_silence_cannot_be_calibrated_and_levels_must_be_finite():
     with pytest.raises(InputError, match="all zeros"):
         Waveform(np.zeros(100), 8000.0).at_level(60.0)

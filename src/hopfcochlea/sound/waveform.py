@@ -52,7 +52,10 @@ def _ramp(x: np.ndarray, ramp_s: float, sample_rate_hz: float) -> np.ndarray:
     """Raised-cosine onset and offset ramps of ``ramp_s`` seconds each."""
     if not (np.isfinite(ramp_s) and ramp_s >= 0):
         raise InputError(f"ramp_s: must be finite and >= 0, got {ramp_s!r}")
-    m = min(int(round(ramp_s * sample_rate_hz)), x.size // 2)
+    m = int(round(ramp_s * sample_rate_hz))
+    if 2 * m > x.size:  # (the two ramps would overlap: the sound would never reach its level)
+        raise InputError(f"ramp_s: two ramps of {ramp_s:g} s are longer than the sound ({x.size / sample_rate_hz:g} "
+                         f"s); give ramp_s <= {x.size / sample_rate_hz / 2:g} s, or 0")
     if m > 0:
         r = 0.5 - 0.5 * np.cos(np.pi * (np.arange(m) + 0.5) / m)
         x = x.copy()
