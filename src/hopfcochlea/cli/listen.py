@@ -147,9 +147,8 @@ def listen(
 ) -> None:
     """Put a sound through the cochlea: the response of every oscillator over time (paper Eq. 1 driven by the
     sound's analytic signal), a cochleagram and a summary."""
-    import numpy as np
-
     from ..sound.streaming import listen_file
+    from ..units import amplitude_to_db_spl
     from .app import check_writable
 
     for target, option, kinds, kind in ((out, "--out", (".nc", ".nc4", ".cdf"), "netCDF"),
@@ -186,7 +185,7 @@ def listen(
               "rtol": res.rtol, "arithmetic": res.arithmetic, "output_rate_hz": output_rate_hz,
               "peak_envelope": peak_env.tolist(),
               # null where an oscillator never moved (silence): no dB value exists, and JSON has no -inf
-              "peak_envelope_db": [float(20 * np.log10(e / 1e-4)) if e > 0 else None for e in peak_env],
+              "peak_envelope_db": [amplitude_to_db_spl(e) if e > 0 else None for e in peak_env],
               "units": {"peak_envelope": "input amplitude units (0 dB SPL = 1e-4)",
                         "peak_envelope_db": "dB re 1e-4 (null: zero)",
                         "input_level_db": "dB SPL, the RMS of the whole file (ramps and silence included) as a sine's",
@@ -203,7 +202,7 @@ def listen(
                    f"{', the highest 0.45 of the sample rate' if capped else ''}), "
                    f"{res.steps_per_sample:.2f} steps per sample (at most {res.max_steps_per_sample}) at rtol "
                    f"{res.rtol:g} in {res.arithmetic.split(' (')[0]}; "
-                   + (f"largest peak envelope {20 * np.log10(peak_env.max() / 1e-4):.1f} dB re 1e-4"
+                   + (f"largest peak envelope {amplitude_to_db_spl(peak_env.max()):.1f} dB re 1e-4"
                       if peak_env.max() > 0 else "every envelope zero (silence)"))
         for p in written:
             typer.echo(f"wrote {p}")

@@ -385,8 +385,7 @@ def run(cochlea: Cochlea, waveform: Waveform, output_rate_hz: float | None = Non
     ds = xr.concat(parts, "time", data_vars="minimal", coords="minimal", compat="override",
                    combine_attrs="override")
     ds.attrs.update(input_level_db=waveform.level_db, input_level="dB SPL of the sine with the sound's RMS over "
-                    "the whole waveform", steps_per_sample=stream.steps_per_sample,
-                    max_steps_per_sample=stream.max_steps_per_sample)
+                    "the whole waveform", steps_per_sample=stream.steps_per_sample)
     if waveform.full_scale_db is not None:
         ds.attrs["full_scale_db"] = waveform.full_scale_db
     return ds

@@ -163,7 +163,7 @@ def listen_file(path: str | os.PathLike, cochlea: Cochlea, *, channel: int | str
             sink.abort()
     return FileResult(src.path, fs, src.n_samples, n_frames, stream.max_steps_per_sample, stream.steps_per_sample,
                       top, written, pooled, float(amplitude_to_db_spl(np.sqrt(2.0) * rms)), active, float(rtol),
-                      str(last.get("arithmetic", "")))
+                      stream.arithmetic)
 
 
 __all__ = ["FileResult", "listen_file"]
